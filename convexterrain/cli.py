@@ -1,0 +1,179 @@
+"""``convexterrain`` command line: thin wrappers that parse, call the library, and print."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from .errors import DataError, SolverError
+
+_DEMO = {"n": 1000, "modality_sizes": (12,) * 10, "n_classes": 5, "n_controls": 2, "n_informative": 4}
+
+
+def _demo_dataset(seed: int):
+    from .sim.linear import make_tral_instance
+
+    return make_tral_instance(seed=seed, **_DEMO)
+
+
+def _load(path: str | None, seed: int):
+    from .data import load_dataset
+
+    return _demo_dataset(seed) if path is None else load_dataset(path)
+
+
+def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: int) -> dict:
+    from .estimators import TRAL
+
+    fits = {}
+    for name in solvers:
+        try:
+            est = TRAL(lam1=lam1, lam2=lam2, solver=name, max_iter=max_iter).fit(
+                ds.X, ds.Y, ds.terrain, ds.modality_sizes
+            )
+        except NotImplementedError as exc:
+            fits[name] = {"error": str(exc)}
+            continue
+        res = est.result_
+        fits[name] = {
+            "objective": res.objective,
+            "terms": _terms(est, ds),
+            "n_iter": res.n_iter,
+            "status": res.status,
+            "increases": len(res.increases()),
+            "wall_time_s": res.wall_time,
+            "train_rmse": float(np.sqrt(np.mean((est.predict(ds.X) - ds.Y) ** 2))),
+            "train_terrain_accuracy": float(np.mean(est.predict_terrain(ds.X) == ds.terrain)),
+            "modality_importance": {k: v.tolist() for k, v in est.modality_importance_.items()},
+        }
+    return {"dataset": repr(ds), "lam1": lam1, "lam2": lam2, "modalities": list(ds.modality_names), "fits": fits}
+
+
+def _terms(est, ds) -> dict:
+    from .tral.objective import objective_terms
+    from .tral.stats import LeastSquaresData
+
+    data = LeastSquaresData.raw(ds.X - est.x_mean_, ds.Y - est.y_mean_, ds.Z - est.z_mean_)
+    return objective_terms(est.V_, est.U_, data, est.modality_sizes_, est.lam1, est.lam2).as_dict()
+
+
+def _print_fit_report(rep: dict) -> None:
+    from .report import format_table
+
+    print(rep["dataset"])
+    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (centred data; MATH.md §2)\n")
+    rows = []
+    for name, f in rep["fits"].items():
+        if "error" in f:
+            rows.append([name, "n/a", "", "", "", "", ""])
+            continue
+        rows.append([name, f["objective"], f["n_iter"], f["status"], f["increases"], f["wall_time_s"], f["train_rmse"]])
+    print(format_table(["solver", "F(V,U)", "iters", "status", "F increases", "time [s]", "train RMSE"], rows))
+    best = min((f for f in rep["fits"].values() if "error" not in f), key=lambda f: f["objective"])
+    t = best["terms"]
+    print(
+        f"\nbest F = {t['total']:.8g} = {t['representation_loss']:.6g} (‖XV−Z‖²) + {t['behavior_loss']:.6g} (‖XVU−Y‖²)"
+        f" + {rep['lam1']}·{t['r_norm']:.6g} (‖V‖_R) + {rep['lam2']}·{t['a_norm']:.6g} (‖VU‖_A)"
+    )
+    print("\nmodality importance of the best fit (Fig. 6; each column sums to 1):")
+    imp = best["modality_importance"]
+    print(
+        format_table(
+            ["modality", "terrain", "behavior"],
+            [[m, a, b] for m, a, b in zip(rep["modalities"], imp["terrain"], imp["behavior"])],
+        )
+    )
+
+
+def _cmd_fit(args: argparse.Namespace) -> int:
+    ds = _load(args.data, args.seed)
+    rep = _fit_report(ds, args.lam1, args.lam2, args.solvers.split(","), args.max_iter)
+    if args.json:
+        print(json.dumps(rep, indent=2))
+    else:
+        _print_fit_report(rep)
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from . import sim
+
+    ds = sim.simulate_dataset(
+        runs_per_terrain=args.runs,
+        seed=args.seed,
+        width=args.width,
+        height=args.height,
+        n_instances=args.instances,
+        progress=not args.quiet,
+        n_jobs=args.jobs,
+    )
+    path = ds.save(args.out)
+    print(f"wrote {path}: {ds!r}")
+    return 0
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from . import verification
+
+    ds = _load(args.data, args.seed)
+    report = verification.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, lam1=args.lam1, lam2=args.lam2)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2))
+    else:
+        print(report.table())
+    return 0 if report.ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="convexterrain", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def data_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--data", help="a TerrainDataset .npz (default: a generated instance)")
+        p.add_argument("--seed", type=int, default=0, help="seed of the generated instance")
+        p.add_argument("--lam1", type=float, default=0.1, help="weight of the R-norm (Eq. 2)")
+        p.add_argument("--lam2", type=float, default=0.1, help="weight of the A-norm (Eq. 5)")
+        p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+
+    for name, helptext in [
+        ("demo", "fit TRAL on a generated instance with every solver and compare"),
+        ("fit", "fit TRAL on a dataset with the chosen solvers and compare"),
+    ]:
+        p = sub.add_parser(name, help=helptext)
+        data_args(p)
+        p.add_argument("--solvers", default="paper,mm,alternating", help="comma-separated solver names")
+        p.add_argument("--max-iter", type=int, default=500)
+        p.set_defaults(func=_cmd_fit)
+
+    p = sub.add_parser("simulate", help="simulate terrain runs and write a dataset")
+    p.add_argument("--out", required=True, help="output .npz path")
+    p.add_argument("--runs", type=int, default=20, help="runs per terrain (default 20)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--instances", type=int, default=4000, help="samples kept over all runs")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("verify", help="run the verification suite (certificates, decrease, convexity)")
+    data_args(p)
+    p.set_defaults(func=_cmd_verify)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (DataError, SolverError) as exc:
+        print(f"convexterrain: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,231 @@
+"""``TerrainDataset``: the data a TRAL fit consumes, with validation and npz IO.
+
+Samples are rows (scikit-learn convention; the paper stores them as columns):
+X is (n, d) with its columns grouped into named modalities, Y is (n, r) expert controls,
+``terrain`` is (n,) integer labels into ``terrain_names``, ``run_ids`` (n,) say which
+driving run a sample came from, so that train / test splits can be made by run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._validation import as_float_matrix, check_modality_sizes, check_rows
+from ..errors import DataError
+
+_FORMAT = "convexterrain.TerrainDataset/1"
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainDataset:
+    """A validated multi-modal terrain dataset.
+
+    Parameters
+    ----------
+    X : ndarray of shape (n, d)
+        Feature vectors, one per row; columns ordered by modality (the paper's Xᵀ).
+    Y : ndarray of shape (n, r) or (n,)
+        Expert controls (the demonstrations; the paper's Yᵀ).
+    terrain : ndarray of shape (n,)
+        Integer terrain labels in ``0..len(terrain_names)-1``; every label must occur.
+    terrain_names : sequence of str
+        Name of each terrain type.
+    modalities : sequence of (str, int)
+        ``(name, size)`` per modality, in column order; sizes sum to d.
+    run_ids : ndarray of shape (n,), optional
+        Integer id of the run each sample came from (default: all zeros).
+    control_names : sequence of str, optional
+        Name of each column of Y (default ``y0, y1, ...``).
+    meta : dict, optional
+        JSON-serialisable provenance (seed, simulator parameters, ...).
+
+    Raises
+    ------
+    DataError
+        On any inconsistency: shapes, NaN/Inf, modality sizes, an unused terrain name, ...
+    """
+
+    X: np.ndarray
+    Y: np.ndarray
+    terrain: np.ndarray
+    terrain_names: tuple[str, ...]
+    modalities: tuple[tuple[str, int], ...]
+    run_ids: np.ndarray | None = None
+    control_names: tuple[str, ...] | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        X = as_float_matrix(self.X, "X")
+        n, d = X.shape
+        Y = as_float_matrix(self.Y, "Y", allow_1d=True)
+        check_rows(Y, n, "Y")
+        terrain = np.asarray(self.terrain)
+        if terrain.ndim != 1 or terrain.shape[0] != n:
+            raise DataError(f"terrain must have shape ({n},), got {terrain.shape}")
+        if terrain.dtype.kind not in "iu":
+            raise DataError(f"terrain labels must be integers, got dtype {terrain.dtype}")
+        names = tuple(str(s) for s in self.terrain_names)
+        if len(set(names)) != len(names):
+            raise DataError(f"terrain_names has duplicates: {names}")
+        if terrain.min() < 0 or terrain.max() >= len(names):
+            raise DataError(f"terrain labels must lie in 0..{len(names) - 1}, got {terrain.min()}..{terrain.max()}")
+        counts = np.bincount(terrain, minlength=len(names))
+        for i, k in enumerate(counts):
+            if k == 0:
+                raise DataError(f"terrain '{names[i]}' (label {i}) has no samples")
+        try:
+            mods = tuple((str(name), int(size)) for name, size in self.modalities)
+        except (TypeError, ValueError):
+            raise DataError("modalities must be a sequence of (name, size) pairs") from None
+        check_modality_sizes([s for _, s in mods], d)
+        if len({m for m, _ in mods}) != len(mods):
+            raise DataError(f"modality names must be unique: {[m for m, _ in mods]}")
+        run_ids = np.zeros(n, dtype=np.int64) if self.run_ids is None else np.asarray(self.run_ids)
+        if run_ids.shape != (n,) or run_ids.dtype.kind not in "iu":
+            raise DataError(f"run_ids must be integers of shape ({n},), got {run_ids.dtype} {run_ids.shape}")
+        controls = (
+            tuple(f"y{k}" for k in range(Y.shape[1]))
+            if self.control_names is None
+            else tuple(str(s) for s in self.control_names)
+        )
+        if len(controls) != Y.shape[1]:
+            raise DataError(f"control_names has {len(controls)} names but Y has {Y.shape[1]} columns")
+        try:
+            json.dumps(self.meta)
+        except TypeError as exc:
+            raise DataError(f"meta must be JSON-serialisable: {exc}") from None
+        for attr, value in [
+            ("X", X),
+            ("Y", Y),
+            ("terrain", terrain.astype(np.int64)),
+            ("terrain_names", names),
+            ("modalities", mods),
+            ("run_ids", run_ids.astype(np.int64)),
+            ("control_names", controls),
+            ("meta", dict(self.meta)),
+        ]:
+            object.__setattr__(self, attr, value)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def n_samples(self) -> int:
+        return self.X.shape[0]
+
+    @property
+    def modality_sizes(self) -> tuple[int, ...]:
+        return tuple(s for _, s in self.modalities)
+
+    @property
+    def modality_names(self) -> tuple[str, ...]:
+        return tuple(m for m, _ in self.modalities)
+
+    @property
+    def Z(self) -> np.ndarray:
+        """One-hot terrain matrix (n, c)."""
+        Z = np.zeros((self.n_samples, len(self.terrain_names)))
+        Z[np.arange(self.n_samples), self.terrain] = 1.0
+        return Z
+
+    def subset(self, mask: np.ndarray) -> TerrainDataset:
+        """Rows selected by a boolean mask or index array; terrain names are kept only if used.
+
+        Labels are re-numbered to ``0..c'-1`` over the terrains that remain (needed for the
+        unfamiliar-terrain protocol, where one terrain is left out of training).
+        """
+        idx = np.arange(self.n_samples)[np.asarray(mask)]
+        if idx.size == 0:
+            raise DataError("subset selects no samples")
+        used = np.unique(self.terrain[idx])
+        remap = -np.ones(len(self.terrain_names), dtype=np.int64)
+        remap[used] = np.arange(used.size)
+        return TerrainDataset(
+            X=self.X[idx],
+            Y=self.Y[idx],
+            terrain=remap[self.terrain[idx]],
+            terrain_names=tuple(self.terrain_names[i] for i in used),
+            modalities=self.modalities,
+            run_ids=self.run_ids[idx],
+            control_names=self.control_names,
+            meta=self.meta,
+        )
+
+    def __repr__(self) -> str:
+        mods = ", ".join(f"{m}:{s}" for m, s in self.modalities)
+        return (
+            f"TerrainDataset(n={self.n_samples}, d={self.X.shape[1]}, r={self.Y.shape[1]}, "
+            f"terrains={list(self.terrain_names)}, modalities=[{mods}], runs={np.unique(self.run_ids).size})"
+        )
+
+    # --------------------------------------------------------------------- IO
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the dataset as a compressed ``.npz`` (no pickled objects), atomically.
+
+        Strings are stored as fixed-width unicode arrays and ``meta`` as JSON text, so
+        :func:`load_dataset` reads the file with ``allow_pickle=False``.
+        """
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {
+            "format": np.array(_FORMAT),
+            "X": self.X,
+            "Y": self.Y,
+            "terrain": self.terrain,
+            "terrain_names": np.array(self.terrain_names, dtype=str),
+            "modality_names": np.array(self.modality_names, dtype=str),
+            "modality_sizes": np.array(self.modality_sizes, dtype=np.int64),
+            "run_ids": self.run_ids,
+            "control_names": np.array(self.control_names, dtype=str),
+            "meta": np.array(json.dumps(self.meta, sort_keys=True)),
+        }
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+
+def load_dataset(path: str | os.PathLike) -> TerrainDataset:
+    """Read a dataset written by :meth:`TerrainDataset.save` (never unpickles anything).
+
+    Raises
+    ------
+    DataError
+        If the file is missing, is not a convexterrain dataset, or fails validation.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"no dataset at {path}")
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            files = set(f.files)
+            need = {"format", "X", "Y", "terrain", "terrain_names", "modality_names", "modality_sizes", "run_ids"}
+            if not need <= files:
+                raise DataError(f"{path} is not a convexterrain dataset: missing {sorted(need - files)}")
+            if str(f["format"]) != _FORMAT:
+                raise DataError(f"{path}: unknown format {str(f['format'])!r}, expected {_FORMAT!r}")
+            return TerrainDataset(
+                X=f["X"],
+                Y=f["Y"],
+                terrain=f["terrain"],
+                terrain_names=tuple(f["terrain_names"].tolist()),
+                modalities=tuple(zip(f["modality_names"].tolist(), f["modality_sizes"].tolist(), strict=True)),
+                run_ids=f["run_ids"],
+                control_names=tuple(f["control_names"].tolist()) if "control_names" in files else None,
+                meta=json.loads(str(f["meta"])) if "meta" in files else {},
+            )
+    except DataError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise DataError(f"cannot read dataset {path}: {exc}") from None

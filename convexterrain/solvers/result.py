@@ -1,0 +1,125 @@
+"""The result type every TRAL solver returns, and the shared outer iteration loop."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DataError
+from ..tral.problem import TRALProblem
+
+
+@dataclass
+class SolverResult:
+    """What a solver did: final point, objective history, timings, status and guards.
+
+    Attributes
+    ----------
+    V, U : final iterate, (d, c) and (c, r).
+    objective : F(V, U) of Eq. (4) at the final iterate (exact, never a smoothed value).
+    history : F at the initial point and after every completed iteration (len n_iter + 1).
+    times : wall time in seconds of each completed iteration (len n_iter).
+    n_iter : completed iterations.
+    converged : whether the relative objective change fell below ``tol``.
+    status : "converged", "max_iter" or "time_limit".
+    solver : the solver's name.
+    guards : every numerical guard used (smoothing ε, ridge, inner tolerances, ...).
+    iterates : (V, U) after every iteration if ``keep_iterates`` was set, else empty.
+    """
+
+    V: np.ndarray
+    U: np.ndarray
+    objective: float
+    history: list[float]
+    times: list[float]
+    n_iter: int
+    converged: bool
+    status: str
+    solver: str
+    guards: dict = field(default_factory=dict)
+    iterates: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+
+    @property
+    def wall_time(self) -> float:
+        return float(sum(self.times))
+
+    def increases(self, rtol: float = 1e-10) -> list[int]:
+        """Iterations t (1-based) where F(t) > F(t−1) by more than ``rtol`` relative."""
+        h = np.asarray(self.history)
+        if h.size < 2:
+            return []
+        up = h[1:] - h[:-1] > rtol * np.maximum(1.0, np.abs(h[:-1]))
+        return [int(t) + 1 for t in np.flatnonzero(up)]
+
+
+Step = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def check_options(tol: float, max_iter: int, time_limit: float | None) -> None:
+    if not (np.isfinite(tol) and tol >= 0):
+        raise DataError(f"tol must be a finite number >= 0, got {tol!r}")
+    if int(max_iter) != max_iter or max_iter < 0:
+        raise DataError(f"max_iter must be an integer >= 0, got {max_iter!r}")
+    if time_limit is not None and not time_limit > 0:
+        raise DataError(f"time_limit must be > 0 seconds or None, got {time_limit!r}")
+
+
+def iterate(
+    problem: TRALProblem,
+    step: Step,
+    V0: np.ndarray,
+    U0: np.ndarray,
+    *,
+    solver: str,
+    tol: float,
+    max_iter: int,
+    time_limit: float | None,
+    guards: dict,
+    keep_iterates: bool = False,
+    callback: Callable[[int, np.ndarray, np.ndarray, float], None] | None = None,
+) -> SolverResult:
+    """Run ``(V, U) ← step(V, U)`` until the relative change of F is at most ``tol``.
+
+    Stopping rule: ``|F_t − F_{t−1}| <= tol · max(1, |F_{t−1}|)``. The same rule for every
+    solver, so their histories are comparable. F is always evaluated by
+    ``problem.objective`` (Eq. 4).
+    """
+    check_options(tol, max_iter, time_limit)
+    V, U = V0, U0
+    history = [problem.objective(V, U)]
+    times: list[float] = []
+    iterates: list[tuple[np.ndarray, np.ndarray]] = []
+    status, converged = "max_iter", False
+    start = time.perf_counter()
+    for t in range(1, int(max_iter) + 1):
+        t0 = time.perf_counter()
+        V, U = step(V, U)
+        f = problem.objective(V, U)
+        times.append(time.perf_counter() - t0)
+        history.append(f)
+        if keep_iterates:
+            iterates.append((V.copy(), U.copy()))
+        if callback is not None:
+            callback(t, V, U, f)
+        if abs(history[-1] - history[-2]) <= tol * max(1.0, abs(history[-2])):
+            status, converged = "converged", True
+            break
+        if time_limit is not None and time.perf_counter() - start >= time_limit:
+            status = "time_limit"
+            break
+    return SolverResult(
+        V=V,
+        U=U,
+        objective=history[-1],
+        history=history,
+        times=times,
+        n_iter=len(times),
+        converged=converged,
+        status=status,
+        solver=solver,
+        guards=dict(guards),
+        iterates=iterates,
+    )

@@ -1,0 +1,143 @@
+"""The convex sub-problems as public functions: V-step, U-step, Eq. (1)/(3).
+
+These take raw arrays (samples in rows), validate them, pose the problem on the
+compressed least-squares data and return the exact minimiser.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._validation import as_float_matrix, check_modality_sizes, labels_to_one_hot
+from ..errors import SolverError
+from ..tral.conic import representation_problem, u_step_problem, v_step_problem
+from ..tral.objective import check_lambdas, check_vu
+from ..tral.problem import TRALProblem
+from .conic_solve import check_solver_name, solve_conic
+from .mm import mm_u_update, mm_v_update
+
+_STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm")
+
+
+def _problem(X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam1: float, lam2: float) -> TRALProblem:
+    X = as_float_matrix(X, "X")
+    Z = Z if np.asarray(Z).ndim == 2 else labels_to_one_hot(Z, X.shape[0])[0]
+    return TRALProblem.from_arrays(X, Y, Z, modality_sizes, lam1, lam2)
+
+
+def _mm_fixed_point(update, x0: np.ndarray, value, tol: float, max_iter: int) -> np.ndarray:
+    """Iterate an MM update of one block to a relative value change ≤ ``tol``."""
+    x, f = x0, value(x0)
+    for _ in range(max_iter):
+        x_new = update(x)
+        f_new = value(x_new)
+        done = abs(f - f_new) <= tol * max(1.0, abs(f))
+        x, f = x_new, f_new
+        if done:
+            return x
+    raise SolverError(f"mm did not reach tol={tol:g} in {max_iter} iterations", solver="mm", status="max_iter")
+
+
+def solve_v_step(
+    X: object,
+    Y: object,
+    Z: object,
+    U: object,
+    modality_sizes: Sequence[int],
+    lam1: float,
+    lam2: float,
+    solver: str = "clarabel",
+    *,
+    tol: float = 1e-13,
+    max_iter: int = 20_000,
+    eps: float = 1e-10,
+    **options: object,
+) -> np.ndarray:
+    """argmin_V F(V, U) for fixed U (the convex V-step of Eq. 4; MATH.md §5–6).
+
+    Parameters
+    ----------
+    X (n, d), Y (n, r) or (n,), Z (n, c) one-hot or (n,) labels, U (c, r).
+    solver : "clarabel" (default), "scs", "osqp" (only when lam1 == lam2 == 0) or "mm"
+        (the corrected IRLS V-update iterated to a relative change ≤ ``tol``, with
+        smoothing ``eps``).
+    """
+    name = check_solver_name(solver, _STEP_SOLVERS)
+    prob = _problem(X, Y, Z, modality_sizes, lam1, lam2)
+    d, c, r = prob.shape
+    _, U = check_vu(np.zeros((d, c)), U, d, c, r)
+    if name == "mm":
+        V0 = np.linalg.lstsq(prob.data.A, prob.data.Bz, rcond=1e-10)[0]
+        return _mm_fixed_point(
+            lambda V: mm_v_update(prob, V, U, eps), V0, lambda V: prob.objective(V, U), tol, max_iter
+        )
+    step = v_step_problem(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U)
+    return solve_conic(step, name, **options)
+
+
+def solve_u_step(
+    X: object,
+    Y: object,
+    V: object,
+    modality_sizes: Sequence[int],
+    lam2: float,
+    solver: str = "clarabel",
+    *,
+    tol: float = 1e-13,
+    max_iter: int = 20_000,
+    eps: float = 1e-10,
+    **options: object,
+) -> np.ndarray:
+    """argmin_U ‖XVU − Y‖² + λ2 ‖VU‖_A for fixed V (the convex U-step of Eq. 4)."""
+    name = check_solver_name(solver, _STEP_SOLVERS)
+    X = as_float_matrix(X, "X")
+    V = as_float_matrix(V, "V", allow_1d=True)
+    if V.shape[0] != X.shape[1]:
+        raise ValueError(f"V must have d = {X.shape[1]} rows, got shape {V.shape}")
+    Zdummy = np.zeros((X.shape[0], V.shape[1]))  # the Z-term is constant in U
+    prob = _problem(X, Y, Zdummy, modality_sizes, 0.0, lam2)
+    d, c, r = prob.shape
+    V, _ = check_vu(V, None, d, c, r)
+    if name == "mm":
+        U0 = np.linalg.lstsq(prob.data.A @ V, prob.data.By, rcond=1e-10)[0]
+        return _mm_fixed_point(
+            lambda U: mm_u_update(prob, V, U, eps), U0, lambda U: prob.objective(V, U), tol, max_iter
+        )
+    step = u_step_problem(prob.data, prob.modality_sizes, prob.lam2, V)
+    return solve_conic(step, name, **options)
+
+
+def representation_learning(
+    X: object,
+    Z: object,
+    modality_sizes: Sequence[int],
+    lam1: float,
+    solver: str = "clarabel",
+    *,
+    tol: float = 1e-13,
+    max_iter: int = 20_000,
+    eps: float = 1e-10,
+    **options: object,
+) -> np.ndarray:
+    """Eq. (1) (``lam1 == 0``: least squares) or Eq. (3): min_V ‖XV − Z‖² + λ1 ‖V‖_R.
+
+    Eq. (3) separates over the c columns into group lassos with the modalities as groups;
+    in the ``(1/2n)‖z − Xv‖² + α Σ_g ‖v_g‖`` convention of group-lasso libraries that is
+    ``α = λ1 / (2n)`` (MATH.md §2).
+    """
+    name = check_solver_name(solver, _STEP_SOLVERS)
+    X = as_float_matrix(X, "X")
+    check_lambdas(lam1)
+    Z = Z if np.asarray(Z).ndim == 2 else labels_to_one_hot(Z, X.shape[0])[0]
+    # With Y = 0 and U = 0 the V-step objective is exactly Eq. (3).
+    prob = _problem(X, np.zeros((X.shape[0], 1)), Z, check_modality_sizes(modality_sizes, X.shape[1]), lam1, 0.0)
+    if name == "mm":
+        U0 = np.zeros((prob.shape[1], 1))
+        V0 = np.linalg.lstsq(prob.data.A, prob.data.Bz, rcond=1e-10)[0]
+        return _mm_fixed_point(
+            lambda V: mm_v_update(prob, V, U0, eps), V0, lambda V: prob.objective(V, U0), tol, max_iter
+        )
+    step = representation_problem(prob.data, prob.modality_sizes, prob.lam1)
+    return solve_conic(step, name, **options)

@@ -1,0 +1,25 @@
+"""The TRAL model (paper Eq. 1–6): norms, objective, least-squares data, conic problems."""
+
+from .conic import ConicStep, representation_problem, u_step_problem, v_step_problem
+from .groups import modality_slices
+from .norms import ANorm, RNorm, ball_constrained_lstsq
+from .objective import ObjectiveTerms, objective_terms, tral_objective, tral_objective_terms
+from .problem import TRALProblem
+from .stats import LeastSquaresData
+
+__all__ = [
+    "ANorm",
+    "ConicStep",
+    "LeastSquaresData",
+    "ObjectiveTerms",
+    "RNorm",
+    "TRALProblem",
+    "ball_constrained_lstsq",
+    "modality_slices",
+    "objective_terms",
+    "representation_problem",
+    "tral_objective",
+    "tral_objective_terms",
+    "u_step_problem",
+    "v_step_problem",
+]

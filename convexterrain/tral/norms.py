@@ -1,0 +1,190 @@
+"""The two group norms of TRAL: the R-norm (Eq. 2) and the A-norm (Eq. 5).
+
+Both are given the same verbs, after the penalties of skglm: ``value``, ``block_norms``,
+``subgradient`` (one element of the subdifferential), ``prox`` where a closed form
+exists, ``subdiff_distance`` (per-block distance of a negative gradient to the scaled
+subdifferential: zero exactly at a block-wise optimum) and ``generalized_support``.
+Solvers and certificates call these and nothing else, so the formulas live in one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .groups import group_sq_norms, modality_slices
+
+
+@dataclass(frozen=True)
+class RNorm:
+    r"""The R-norm of Eq. (2): :math:`\|V\|_R = \sum_{i=1}^c \sum_{j=1}^m \|v_i^j\|_2`.
+
+    ``v_i^j = V[g_j, i]`` is the block of terrain type i's weights on modality j. The
+    norm separates over the c·m blocks, so it is a group lasso with one group per
+    (modality, class) pair.
+
+    Notes
+    -----
+    Subdifferential: block (j, i) is ``v/‖v‖`` where ``v ≠ 0`` and the unit ball at 0.
+    Prox of ``t·‖·‖_R``: block soft-thresholding ``v ↦ max(0, 1 − t/‖v‖) v``.
+    """
+
+    modality_sizes: tuple[int, ...]
+
+    def block_norms(self, V: np.ndarray) -> np.ndarray:
+        """‖v_i^j‖ as an (m, c) array (row j: modality, column i: terrain)."""
+        return np.sqrt(group_sq_norms(V, self.modality_sizes))
+
+    def value(self, V: np.ndarray) -> float:
+        return float(self.block_norms(V).sum())
+
+    def subgradient(self, V: np.ndarray) -> np.ndarray:
+        """The subgradient with blocks ``v/‖v‖`` and 0 at zero blocks (d × c)."""
+        norms = np.repeat(self.block_norms(V), self.modality_sizes, axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(norms > 0, V / norms, 0.0)
+
+    def prox(self, V: np.ndarray, step: float) -> np.ndarray:
+        """Proximal operator of ``step · ‖·‖_R`` (block soft-thresholding)."""
+        norms = np.repeat(self.block_norms(V), self.modality_sizes, axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            scale = np.where(norms > step, 1.0 - step / norms, 0.0)
+        return scale * V
+
+    def subdiff_distance(self, V: np.ndarray, grad: np.ndarray, lam: float) -> np.ndarray:
+        """Distance of ``-grad`` to ``lam · ∂‖V‖_R`` per block, as an (m, c) array.
+
+        ``grad`` is the gradient of the smooth part at V. A non-zero block has the single
+        subgradient ``lam v/‖v‖``; a zero block has the ball of radius ``lam``.
+        """
+        norms = np.repeat(self.block_norms(V), self.modality_sizes, axis=0)
+        nz = np.repeat(self.block_norms(V) > 0, self.modality_sizes, axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            resid = np.where(nz, grad + lam * V / np.where(nz, norms, 1.0), 0.0)
+        d_nz = np.sqrt(group_sq_norms(resid, self.modality_sizes))
+        d_zero = np.maximum(0.0, np.sqrt(group_sq_norms(np.where(nz, 0.0, grad), self.modality_sizes)) - lam)
+        return np.where(self.block_norms(V) > 0, d_nz, d_zero)
+
+    def generalized_support(self, V: np.ndarray) -> np.ndarray:
+        """Boolean (m, c): which blocks are non-zero."""
+        return self.block_norms(V) > 0
+
+
+@dataclass(frozen=True)
+class ANorm:
+    r"""The A-norm of Eq. (5): :math:`\|VU\|_A = \sum_{j=1}^m \|V^j U\|_F`.
+
+    ``V^j = V[g_j, :]`` is modality j's block of rows. As a function of W = VU it is a
+    group lasso over row blocks of W; as a function of V (U fixed) or of U (V fixed) it is
+    a convex composition of a norm with a linear map.
+
+    Notes
+    -----
+    With ``Γ_j = V^jU/‖V^jU‖_F`` (any ``‖Γ_j‖_F ≤ 1`` where ``V^jU = 0``), the
+    subdifferentials are ``∂_V = {[Γ_j Uᵀ]_j}`` and ``∂_U = {Σ_j V^jᵀ Γ_j}``
+    (MATH.md §7). The prox in W-space is row-block soft-thresholding; in V-space for a
+    general U it has no closed form.
+    """
+
+    modality_sizes: tuple[int, ...]
+
+    def block_norms(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """‖V^j U‖_F as an (m,) array."""
+        return np.sqrt(group_sq_norms(V @ U, self.modality_sizes).sum(axis=1))
+
+    def value(self, V: np.ndarray, U: np.ndarray) -> float:
+        return float(self.block_norms(V, U).sum())
+
+    def gammas(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Stacked ``Γ_j`` (d × r): ``V^jU/‖V^jU‖_F`` per block, 0 at zero blocks."""
+        W = V @ U
+        norms = np.repeat(self.block_norms(V, U), self.modality_sizes)[:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(norms > 0, W / norms, 0.0)
+
+    def subgradient_v(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """An element of ∂_V ‖VU‖_A (d × c): ``[Γ_j Uᵀ]_j``."""
+        return self.gammas(V, U) @ U.T
+
+    def subgradient_u(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """An element of ∂_U ‖VU‖_A (c × r): ``Σ_j V^jᵀ Γ_j = Vᵀ Γ``."""
+        return V.T @ self.gammas(V, U)
+
+    def prox_w(self, W: np.ndarray, step: float) -> np.ndarray:
+        """Prox of ``step · Σ_j ‖W^j‖_F`` in W = VU space (row-block soft-thresholding)."""
+        norms = np.repeat(np.sqrt(group_sq_norms(W, self.modality_sizes).sum(axis=1)), self.modality_sizes)[:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            scale = np.where(norms > step, 1.0 - step / norms, 0.0)
+        return scale * W
+
+    def subdiff_distance_v(self, V: np.ndarray, U: np.ndarray, grad: np.ndarray, lam: float) -> np.ndarray:
+        """Distance of ``-grad`` (d × c) to ``lam · ∂_V ‖VU‖_A`` per modality, (m,) array.
+
+        Non-zero blocks have a single subgradient. For a block with ``V^jU = 0`` the
+        distance is ``min_{‖Γ‖_F ≤ 1} ‖grad_j + lam Γ Uᵀ‖_F``, solved exactly by
+        :func:`ball_constrained_lstsq`.
+        """
+        out = np.empty(len(self.modality_sizes))
+        norms = self.block_norms(V, U)
+        gam_u = self.subgradient_v(V, U)
+        for j, g in enumerate(modality_slices(self.modality_sizes)):
+            if norms[j] > 0:
+                out[j] = np.linalg.norm(grad[g] + lam * gam_u[g])
+            else:
+                _, out[j] = ball_constrained_lstsq(grad[g], U, lam)
+        return out
+
+    def generalized_support(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        return self.block_norms(V, U) > 0
+
+
+def ball_constrained_lstsq(A: np.ndarray, U: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
+    """Solve ``min ‖A + lam Γ Uᵀ‖_F`` over ``‖Γ‖_F ≤ 1`` exactly; return (Γ, minimum).
+
+    This is the per-modality minimum-norm subgradient problem of MATH.md §7 for a block
+    with ``V^jU = 0``. With the thin SVD ``U = P S Qᵀ`` the objective splits into
+    ``‖A(I − PPᵀ)‖² + Σ_l ‖a_l + lam s_l γ_l‖²`` (``a_l = A p_l``, ``γ_l = Γ q_l``), whose
+    ball-constrained minimiser is ``γ_l = −lam s_l a_l/(lam² s_l² + μ)`` with the
+    multiplier μ ≥ 0 found from the monotone secular equation ``Σ ‖γ_l‖² = 1``.
+
+    Parameters
+    ----------
+    A : ndarray (d_j, c)
+    U : ndarray (c, r)
+    lam : float, >= 0
+    """
+    P, s, Qt = np.linalg.svd(U, full_matrices=False)
+    keep = s > s.max(initial=0.0) * 1e-14 if s.size else np.zeros(0, bool)
+    P, s, Qt = P[:, keep], s[keep], Qt[keep]
+    AP = A @ P  # (d_j, k)
+    rest = float(np.sum(A * A) - np.sum(AP * AP))
+    if lam <= 0 or s.size == 0:
+        return np.zeros((A.shape[0], U.shape[1])), float(np.sqrt(max(rest, 0.0) + np.sum(AP * AP)))
+    a2 = np.sum(AP * AP, axis=0)  # ‖a_l‖²
+    ls = lam * s
+
+    def gamma_sq(mu: float) -> float:
+        return float(np.sum(ls**2 * a2 / (ls**2 + mu) ** 2))
+
+    if gamma_sq(0.0) <= 1.0:
+        mu = 0.0
+    else:
+        lo, hi = 0.0, 1.0
+        while gamma_sq(hi) > 1.0:
+            hi *= 2.0
+        for _ in range(200):  # bisection on a monotone decreasing function: robust, ~1e-16 relative
+            mid = 0.5 * (lo + hi)
+            if gamma_sq(mid) > 1.0:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo <= 1e-15 * hi:
+                break
+        mu = hi
+    coef = -ls / (ls**2 + mu)  # (k,)
+    G_tilde = AP * coef  # columns γ_l
+    Gamma = G_tilde @ Qt  # (d_j, r)
+    resid = AP + ls * G_tilde
+    val = float(np.sqrt(max(rest, 0.0) + np.sum(resid * resid)))
+    return Gamma, val

@@ -1,0 +1,98 @@
+"""Least-squares data in raw or compressed (thin-QR) form (MATH.md §1).
+
+Every TRAL loss is ``‖A V − Bz‖² + cz`` and ``‖A V U − By‖² + cy`` for one of two
+equivalent data sets:
+
+* raw: ``A = X`` (n × d), ``Bz = Z``, ``By = Y``, ``cz = cy = 0``;
+* compressed: ``X = QR`` (thin QR), ``A = R`` (k × d, k = min(n, d)), ``Bz = QᵀZ``,
+  ``By = QᵀY``, ``cz = ‖Z − QQᵀZ‖²``, ``cy = ‖Y − QQᵀY‖²``.
+
+The identity ``‖XV − Z‖² = ‖RV − QᵀZ‖² + ‖(I − QQᵀ)Z‖²`` holds for every V because
+``XV`` lies in the range of Q, so the compressed form is exact, and its size does not
+grow with n. The QR route is used rather than the Gram matrix ``XᵀX`` because it does
+not square the condition number of X.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .._validation import as_float_matrix, check_rows
+
+
+@dataclass(frozen=True, eq=False)
+class LeastSquaresData:
+    """The matrices of the two TRAL losses, raw or compressed (see module docstring)."""
+
+    A: np.ndarray
+    Bz: np.ndarray
+    By: np.ndarray
+    cz: float
+    cy: float
+    n_samples: int
+    form: str
+
+    @classmethod
+    def raw(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> LeastSquaresData:
+        X, Y, Z = _check(X, Y, Z)
+        return cls(X, Z, Y, 0.0, 0.0, X.shape[0], "raw")
+
+    @classmethod
+    def compressed(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> LeastSquaresData:
+        X, Y, Z = _check(X, Y, Z)
+        Q, R = np.linalg.qr(X, mode="reduced")  # Q (n, k), R (k, d), k = min(n, d)
+        QtZ, QtY = Q.T @ Z, Q.T @ Y
+        # The residual constants are computed from the projected-out part directly,
+        # not as ‖Z‖² − ‖QᵀZ‖², which would cancel catastrophically when Z ≈ QQᵀZ.
+        cz = float(np.sum((Z - Q @ QtZ) ** 2))
+        cy = float(np.sum((Y - Q @ QtY) ** 2))
+        return cls(R, QtZ, QtY, cz, cy, X.shape[0], "compressed")
+
+    @property
+    def d(self) -> int:
+        return self.A.shape[1]
+
+    @property
+    def c(self) -> int:
+        return self.Bz.shape[1]
+
+    @property
+    def r(self) -> int:
+        return self.By.shape[1]
+
+    @cached_property
+    def gram(self) -> np.ndarray:
+        """G = XᵀX = AᵀA (d × d)."""
+        return self.A.T @ self.A
+
+    @cached_property
+    def xtz(self) -> np.ndarray:
+        """XᵀZ = AᵀBz (d × c)."""
+        return self.A.T @ self.Bz
+
+    @cached_property
+    def xty(self) -> np.ndarray:
+        """XᵀY = AᵀBy (d × r)."""
+        return self.A.T @ self.By
+
+    @cached_property
+    def zz(self) -> float:
+        """‖Z‖²_F."""
+        return float(np.sum(self.Bz**2) + self.cz)
+
+    @cached_property
+    def yy(self) -> float:
+        """‖Y‖²_F."""
+        return float(np.sum(self.By**2) + self.cy)
+
+
+def _check(X: object, Y: object, Z: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    X = as_float_matrix(X, "X")
+    Y = as_float_matrix(Y, "Y", allow_1d=True)
+    Z = as_float_matrix(Z, "Z", allow_1d=True)
+    check_rows(Y, X.shape[0], "Y")
+    check_rows(Z, X.shape[0], "Z")
+    return X, Y, Z

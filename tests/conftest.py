@@ -1,0 +1,24 @@
+"""Shared fixtures: small generated TRAL instances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from convexterrain.sim.linear import make_tral_instance
+
+
+def centred(ds):
+    return ds.X - ds.X.mean(0), ds.Y - ds.Y.mean(0), ds.Z - ds.Z.mean(0)
+
+
+@pytest.fixture
+def small():
+    """n=120, 4 modalities (2 informative), c=3, r=2, raw (uncentred) arrays."""
+    ds = make_tral_instance(n=120, modality_sizes=(4, 3, 5, 2), n_classes=3, n_controls=2, seed=1)
+    return ds.X, ds.Y, ds.Z, ds.modality_sizes
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
