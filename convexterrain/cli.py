@@ -100,16 +100,16 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from . import sim
+    from . import repro
 
-    ds = sim.simulate_dataset(
+    ds = repro.simulate_dataset(
         runs_per_terrain=args.runs,
         seed=args.seed,
         width=args.width,
         height=args.height,
         n_instances=args.instances,
         progress=not args.quiet,
-        n_jobs=args.jobs,
+        n_jobs=repro.default_jobs() if args.jobs is None else args.jobs,
     )
     path = ds.save(args.out)
     print(f"wrote {path}: {ds!r}")
@@ -156,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--instances", type=int, default=4000, help="samples kept over all runs")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: the cores, at most 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_simulate)
 

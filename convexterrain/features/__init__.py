@@ -5,6 +5,7 @@ and lengths depend only on the :class:`FeatureConfig`, so that stacked frames fo
 fixed-width X that TRAL's modality-wise norms work on.
 """
 
+from ..timeseries import resample_linear
 from .colour import colour_layout
 from .config import FeatureConfig
 from .geometry import ElevationMap, elevation_map, extract_geometry_features
@@ -12,7 +13,6 @@ from .image import extract_image_features
 from .lbp import lbp_codes, lbp_histogram, uniform_lut
 from .pipeline import MODALITIES, concatenate, extract_frame_features, modality_sizes
 from .proprioception import band_energies, extract_imu_features, extract_odometry_features, slip_ratio
-from .resample import resample_linear
 
 __all__ = [
     "MODALITIES",

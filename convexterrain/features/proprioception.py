@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import DataError
+from ..timeseries import check_stream, check_timestamps, resample_linear, uniform_grid
 from .config import FeatureConfig, resolve
-from .resample import check_stream, check_timestamps, resample_linear, uniform_grid
 
 IMU_CHANNELS = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 IMU_STATS = ("mean", "std", "min", "max")

@@ -2,15 +2,17 @@
 
 The paper's proprioceptive sensors run at 5–100 Hz; "linear interpolation based on data
 time-stamps is performed to ensure data frame rate to be consistent at 30 Hz". This module
-is that interpolation, with the timestamp checks that make it safe.
+is that interpolation, with the timestamp checks that make it safe. It sits at the bottom of
+the package so that the simulator (which produces the streams) and the feature pipeline
+(which consumes them) share one implementation.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_float_matrix
-from ..errors import DataError
+from ._validation import as_float_matrix
+from .errors import DataError
 
 
 def check_timestamps(t: object, name: str = "t", *, min_len: int = 2) -> np.ndarray:

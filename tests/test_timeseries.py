@@ -8,8 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from convexterrain import DataError
-from convexterrain.features import resample_linear
-from convexterrain.features.resample import uniform_grid
+from convexterrain.timeseries import resample_linear, uniform_grid
 
 
 def test_matches_np_interp_1d_and_2d():

@@ -1,0 +1,1 @@
+"""Tests of the terrain-run simulator (convexterrain.sim)."""
