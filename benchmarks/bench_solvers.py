@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
+from convexterrain.data.synthetic import make_tral_instance
 from convexterrain.report import format_table
-from convexterrain.sim.linear import make_tral_instance
 from convexterrain.solvers import solve
 from convexterrain.tral import TRALProblem
 

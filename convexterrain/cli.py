@@ -15,7 +15,7 @@ _DEMO = {"n": 1000, "modality_sizes": (12,) * 10, "n_classes": 5, "n_controls": 
 
 
 def _demo_dataset(seed: int):
-    from .sim.linear import make_tral_instance
+    from .data.synthetic import make_tral_instance
 
     return make_tral_instance(seed=seed, **_DEMO)
 

@@ -6,6 +6,11 @@ Y with their training means, solves Eq. (4) exactly on the centred data, and res
 means at prediction: ``ŷ = (x − x̄)ᵀ V U + ȳ`` and terrain scores ``(x − x̄)ᵀ V + z̄``.
 The penalties therefore act on V and U only, never on the intercepts, and ``objective_``
 is Eq. (4) on the centred data. With ``fit_intercept=False`` the data are used as given.
+
+Consequence of centring Z (measured in ``verification/CLAIMS.md`` §8): the columns of the
+centred Z sum to zero, so the representation-optimal V has rank ≤ c − 1 and F can keep
+decreasing slowly while ‖U‖ grows; ``V_ @ U_`` (what predictions use) is stable, ``U_``
+alone is ill-determined. With ``fit_intercept=False`` this does not arise.
 """
 
 from __future__ import annotations

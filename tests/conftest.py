@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from convexterrain.sim.linear import make_tral_instance
+from convexterrain.data.synthetic import make_tral_instance
 
 
 def centred(ds):

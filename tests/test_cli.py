@@ -31,3 +31,19 @@ def test_console_entry_point_runs():
         [sys.executable, "-m", "convexterrain.cli", "--help"], capture_output=True, text=True, check=True
     )
     assert "simulate" in out.stdout and "verify" in out.stdout
+
+
+def test_simulate_writes_a_loadable_dataset(tmp_path, capsys):
+    from convexterrain import load_dataset
+
+    out = tmp_path / "sim.npz"
+    args = ["simulate", "--out", str(out), "--runs", "1", "--seed", "3", "--instances", "10"]
+    assert main([*args, "--width", "96", "--height", "72", "--quiet", "--jobs", "1"]) == 0
+    ds = load_dataset(out)
+    assert ds.n_samples == 10 and len(ds.modalities) == 10 and ds.meta["seed"] == 3
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_simulate_bad_arguments_are_clean_errors(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path / "x.npz"), "--runs", "0", "--quiet"]) == 2
+    assert "runs_per_terrain" in capsys.readouterr().err

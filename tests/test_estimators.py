@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import convexterrain as ct
-from convexterrain.sim.linear import make_tral_instance
+from convexterrain.data.synthetic import make_tral_instance
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import as_float_matrix, check_modality_sizes, labels_to_one_hot
-from ..errors import SolverError
+from ..errors import DataError, SolverError
 from ..tral.conic import representation_problem, u_step_problem, v_step_problem
 from ..tral.objective import check_lambdas, check_vu
 from ..tral.problem import TRALProblem
@@ -95,7 +95,7 @@ def solve_u_step(
     X = as_float_matrix(X, "X")
     V = as_float_matrix(V, "V", allow_1d=True)
     if V.shape[0] != X.shape[1]:
-        raise ValueError(f"V must have d = {X.shape[1]} rows, got shape {V.shape}")
+        raise DataError(f"V must have d = {X.shape[1]} rows, got shape {V.shape}")
     Zdummy = np.zeros((X.shape[0], V.shape[1]))  # the Z-term is constant in U
     prob = _problem(X, Y, Zdummy, modality_sizes, 0.0, lam2)
     d, c, r = prob.shape

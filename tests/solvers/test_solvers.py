@@ -4,7 +4,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import convexterrain as ct
-from convexterrain.sim.linear import make_tral_instance
+from convexterrain.data.synthetic import make_tral_instance
 from convexterrain.solvers import least_squares_init, solve
 from convexterrain.solvers.paper import paper_u_update, paper_v_update
 from convexterrain.tral import TRALProblem

@@ -1,6 +1,6 @@
 """Generated TRAL instances: a latent terrain class drives informative modalities and controls.
 
-This is not the terrain simulator (see the other modules of ``convexterrain.sim``): it is
+This is not the terrain simulator (``convexterrain.sim``): it is
 a small statistical model for testing solvers and certificates, where which modalities
 carry information is known by construction.
 
@@ -16,8 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..data import TerrainDataset
 from ..errors import DataError
+from .dataset import TerrainDataset
 
 
 def make_tral_instance(

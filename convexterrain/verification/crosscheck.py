@@ -1,0 +1,209 @@
+"""Cross-solver agreement on one problem.
+
+Two levels, because they mean different things:
+
+* **Convex steps** (the V-step at a fixed U): every solver must reach the same optimal
+  value, and each point must carry a certificate. Disagreement beyond the certified
+  bounds is a failure of a solver or of the formulation.
+* **Full problem** (Eq. 4, biconvex): solvers may stop at different partial optima, so
+  different objective values are a *finding*, reported side by side with the distance
+  between iterates and each final point's partial-optimality certificate.
+
+Solver names: ``paper``, ``mm``, ``alternating`` (= ``alternating[clarabel]``),
+``alternating[scs]``, ``alternating[osqp]`` (only where every step is a QP, λ1 = λ2 = 0)
+and ``fast``. A solver that raises ``NotImplementedError`` is reported "not available";
+one that does not apply (OSQP on a cone program) "not applicable"; neither fails the check.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import SolverError
+from ..solvers import solve
+from ..solvers.conic_solve import solve_conic
+from ..solvers.mm import mm_v_update
+from ..tral.conic import v_step_problem
+from ..tral.problem import TRALProblem
+from .certificates import DEFAULT_RTOL, VStepCertifier
+from .partial import certify_partial_problem
+from .reports import Report, fmt
+
+
+def parse_solver(spec: str) -> tuple[str, dict]:
+    """``"alternating[scs]"`` → ``("alternating", {"conic_solver": "scs"})``."""
+    if "[" in spec and spec.endswith("]"):
+        base, inner = spec[:-1].split("[", 1)
+        return base, ({"conic_solver": inner} if base == "alternating" else {})
+    return spec, {}
+
+
+def run_solver(problem: TRALProblem, spec: str, **options: object) -> tuple[str, object]:
+    """Run one solver; return (status, SolverResult or message). Never raises for solver trouble."""
+    base, opts = parse_solver(spec)
+    try:
+        return "ok", solve(problem, base, **{**opts, **options})
+    except NotImplementedError as exc:
+        return "not available", str(exc)
+    except ValueError as exc:
+        if "OSQP" in str(exc) or "quadratic program" in str(exc):
+            return "not applicable", str(exc)
+        raise
+    except SolverError as exc:
+        return "solver error", str(exc)
+
+
+@dataclass
+class CrossCheckReport(Report):
+    """Side-by-side results of several solvers.
+
+    Attributes
+    ----------
+    rows : one dict per solver (full problem): status, objective, n_iter, wall_time,
+        converged, V/W distance to the best run, partial-optimality bounds.
+    steps : one dict per step solver (V-step at the best U): value, certificate bound.
+    """
+
+    rows: list = field(default_factory=list)
+    steps: list = field(default_factory=list)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
+
+
+def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequence[str] = ("clarabel", "scs", "mm"),
+                      rtol: float = DEFAULT_RTOL, certifier: VStepCertifier | None = None,
+                      mm_time_limit: float | None = None) -> list[dict]:
+    """Solve the V-step at U with each solver; value, time and certificate of each.
+
+    ``mm_time_limit`` caps the iterated MM V-update (one dense d·c system per iteration);
+    a run stopped by it is reported with status "time limit" and is not a disagreement.
+    """
+    cert = certifier or VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
+    out = []
+    for name in step_solvers:
+        t0 = time.perf_counter()
+        try:
+            if name == "mm":
+                V = _mm_v_step(problem, U, time_limit=mm_time_limit)
+            else:
+                step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2, U)
+                V = solve_conic(step, name)
+        except ValueError as exc:
+            out.append({"solver": name, "status": "not applicable", "message": str(exc)})
+            continue
+        except SolverError as exc:
+            status = "time limit" if exc.status == "time_limit" else "solver error"
+            out.append({"solver": name, "status": status, "message": str(exc), "seconds": time.perf_counter() - t0})
+            continue
+        rep = cert.certify(V, U, rtol)
+        out.append({"solver": name, "status": "ok", "objective": rep.objective, "bound": rep.bound,
+                    "relative_bound": rep.relative_bound, "certified": rep.ok, "seconds": time.perf_counter() - t0,
+                    "V": V})
+    return out
+
+
+def _mm_v_step(problem: TRALProblem, U: np.ndarray, tol: float = 1e-13, max_iter: int = 20_000,
+               eps: float = 1e-10, time_limit: float | None = None) -> np.ndarray:
+    # The same iteration as convexterrain.solvers.solve_v_step(solver="mm"), on the
+    # already-compressed problem and with a wall-time cap.
+    V = np.linalg.lstsq(problem.data.A, problem.data.Bz, rcond=None)[0]
+    f = problem.objective(V, U)
+    t0 = time.perf_counter()
+    for _ in range(max_iter):
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            raise SolverError(f"mm V-step stopped by its time limit of {time_limit:g} s", solver="mm",
+                              status="time_limit")
+        V = mm_v_update(problem, V, U, eps)
+        f_new = problem.objective(V, U)
+        if abs(f - f_new) <= tol * max(1.0, abs(f)):
+            return V
+        f = f_new
+    raise SolverError(f"mm V-step did not reach tol={tol:g}", solver="mm", status="max_iter")
+
+
+def crosscheck_solvers(
+    problem: TRALProblem,
+    solvers: Sequence[str] = ("paper", "mm", "alternating[clarabel]", "alternating[scs]", "alternating[osqp]", "fast"),
+    *,
+    solver_options: dict[str, dict] | None = None,
+    step_solvers: Sequence[str] = ("clarabel", "scs", "osqp", "mm"),
+    rtol: float = DEFAULT_RTOL,
+    progress: Callable[[str], None] | None = None,
+    results: dict | None = None,
+) -> CrossCheckReport:
+    """Run ``solvers`` on ``problem`` and the step solvers on its V-step; compare.
+
+    Parameters
+    ----------
+    solver_options : per solver name, keyword options (``tol``, ``max_iter``, ``time_limit``...).
+    results : already computed ``SolverResult`` by solver name (not re-run).
+    progress : called with a short message before each run (e.g. print to stderr).
+
+    Returns
+    -------
+    CrossCheckReport
+        ``ok`` iff every available step solver reached a certified V-step optimum and
+        their values agree within the sum of their bounds plus the tolerance. The
+        full-problem rows are findings and never fail the check.
+    """
+    solver_options = solver_options or {}
+    results = dict(results or {})
+    cert = VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
+    runs: dict[str, tuple[str, object]] = {}
+    for spec in solvers:
+        if spec in results:
+            runs[spec] = ("ok", results[spec])
+            continue
+        if progress:
+            progress(f"crosscheck: running {spec}")
+        runs[spec] = run_solver(problem, spec, **solver_options.get(spec, {}))
+    done = {k: v for k, (s, v) in runs.items() if s == "ok"}
+    best_name = min(done, key=lambda k: done[k].objective) if done else None
+    rows = []
+    for spec, (status, res) in runs.items():
+        if status != "ok":
+            rows.append({"solver": spec, "status": status, "message": str(res)[:200]})
+            continue
+        part = certify_partial_problem(problem, res.V, res.U, rtol, v_certifier=cert, label=spec)
+        best = done[best_name]
+        rows.append({
+            "solver": spec, "status": "ok", "objective": res.objective, "n_iter": res.n_iter,
+            "wall_time": res.wall_time, "converged": res.converged, "stop": res.status,
+            "increases": len(res.increases()), "gap_to_best": res.objective - best.objective,
+            "V_distance_to_best": _rel(res.V, best.V), "W_distance_to_best": _rel(res.V @ res.U, best.V @ best.U),
+            "v_step_bound": part.v_step.bound, "u_step_bound": part.u_step.bound, "partial_optimum": part.ok,
+        })
+    steps = []
+    if best_name is not None:
+        if progress:
+            progress(f"crosscheck: V-step at the U of {best_name} with {', '.join(step_solvers)}")
+        steps = crosscheck_v_step(problem, done[best_name].U, step_solvers, rtol, cert)
+    solved = [s for s in steps if s["status"] == "ok"]
+    agree = True
+    if solved:
+        vals = np.array([s["objective"] for s in solved])
+        bnds = np.array([s["bound"] for s in solved])
+        lo = float(np.max(vals - bnds))  # every value minus its bound is a lower bound on the step minimum
+        agree = bool(np.all(vals - lo <= bnds + rtol * max(1.0, float(np.abs(vals).max()))))
+        for s in solved:
+            s["value_minus_best_lower_bound"] = float(s["objective"] - lo)
+            Vref = solved[0]["V"]
+            s["V_distance_to_first"] = _rel(s["V"], Vref)
+    ok = bool(solved) and all(s["certified"] for s in solved) and agree
+    for s in steps:
+        s.pop("V", None)
+    full = ", ".join(f"{r['solver']}: {fmt(r['objective'])}" if r["status"] == "ok" else f"{r['solver']}: {r['status']}"
+                     for r in rows)
+    stp = ", ".join(f"{s['solver']}: {fmt(s['objective'])} (bound {fmt(s['bound'])})" if s["status"] == "ok"
+                    else f"{s['solver']}: {s['status']}" for s in steps)
+    summary = (f"full problem F: {full}. V-step at the best U: {stp}. "
+               + ("step solvers agree, each certified" if ok else "step solvers DISAGREE or are not certified"))
+    return CrossCheckReport(name="crosscheck", ok=ok, summary=summary,
+                            figures={"best": best_name, "solvers": rows, "v_step": steps, "rtol": rtol},
+                            rows=rows, steps=steps)

@@ -1,0 +1,152 @@
+"""Dual-feasible candidates S for the two block steps (MATH.md §7).
+
+V-step (U fixed). The penalty λ1 R(V) + λ2 A(V, U) is a sum of norms of linear images
+of V, so for every
+
+    S = Aₛ + [Γ_j Uᵀ]_j   with   ‖Aₛ[g_j, i]‖ ≤ λ1,  ‖Γ_j‖_F ≤ λ2,
+
+λ1 R(V') + λ2 A(V', U) ≥ ⟨S, V'⟩ for all V' (Cauchy–Schwarz block by block). Any such S
+yields a lower bound on min F_U; the best S at the optimum is −∇q(V*). The candidates
+built here split N = −∇q(V) into a feasible Aₛ + ΓUᵀ:
+
+* Γ_j = λ2 V^jU/‖V^jU‖_F where V^jU is (numerically) non-zero; at a zero block the
+  Γ_j in the λ2-ball that fits the block of N best in Frobenius norm
+  (:func:`~convexterrain.tral.norms.ball_constrained_lstsq`, exact);
+* Aₛ per (modality, class) block: either the remainder N − ΓUᵀ clipped to norm λ1
+  (``"clip"``) or the subgradient direction λ1 v/‖v‖ at non-zero blocks and the clipped
+  remainder at zero blocks (``"direction"``).
+
+U-step (V fixed). λ2 Σ_j ‖V^jU‖_F ≥ ⟨VᵀΓ, U⟩ for ‖Γ_j‖_F ≤ λ2, so S = VᵀΓ.
+
+What counts as a "zero" block is a heuristic threshold; every candidate is feasible
+whatever the threshold, so the certificates try several and keep the smallest bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..tral.groups import modality_slices
+from ..tral.norms import ball_constrained_lstsq
+
+
+@dataclass(frozen=True)
+class VDual:
+    """A feasible V-step dual candidate: S = A_part + Gamma Uᵀ."""
+
+    A_part: np.ndarray  # (d, c), block norms ≤ λ1
+    Gamma: np.ndarray  # (d, r), row-block Frobenius norms ≤ λ2
+    S: np.ndarray  # (d, c)
+    variant: str
+    threshold: float
+
+
+def _clip(x: np.ndarray, radius: float) -> np.ndarray:
+    nrm = float(np.linalg.norm(x))
+    if radius <= 0:
+        return np.zeros_like(x)
+    return x if nrm <= radius else x * (radius / nrm)
+
+
+def v_step_dual(
+    N: np.ndarray,
+    V: np.ndarray,
+    U: np.ndarray,
+    sizes: tuple[int, ...],
+    lam1: float,
+    lam2: float,
+    variant: str = "clip",
+    threshold: float = 0.0,
+    exact_subgradient: bool = False,
+) -> VDual:
+    """Split ``N = −∇q(V)`` into a feasible ``A_part + Gamma Uᵀ`` (see module docstring).
+
+    Parameters
+    ----------
+    N : (d, c) negative gradient of the smooth part at V.
+    threshold : blocks with norm ≤ ``threshold`` are treated as zero.
+    exact_subgradient : if true, the result is an element of ∂(λ1 R + λ2 A)(V): the
+        directions are used at every block with norm > 0 (``threshold`` ignored) and only
+        exactly-zero blocks get a free ball element. Needed for the subgradient bound.
+    """
+    d, c = V.shape
+    r = U.shape[1]
+    thr = 0.0 if exact_subgradient else float(threshold)
+    use_dir = exact_subgradient or variant == "direction"
+    A_part = np.zeros((d, c))
+    Gamma = np.zeros((d, r))
+    for g in modality_slices(sizes):
+        Vj = V[g]
+        vnorms = np.linalg.norm(Vj, axis=0)
+        nz_cols = vnorms > thr
+        fixed = np.zeros_like(Vj)
+        if lam1 > 0 and use_dir:
+            fixed[:, nz_cols] = lam1 * Vj[:, nz_cols] / vnorms[nz_cols]
+        if lam2 > 0:
+            Wj = Vj @ U
+            wn = float(np.linalg.norm(Wj))
+            if wn > thr:
+                Gamma[g] = lam2 * Wj / wn
+            else:
+                # Zero block of VU: the Γ in the λ2-ball that best fits what the fixed
+                # directions leave of N (zero target on columns that carry a direction).
+                target = N[g] - fixed
+                gam, _ = ball_constrained_lstsq(target, U, lam2)
+                Gamma[g] = -lam2 * gam
+        rem = N[g] - Gamma[g] @ U.T
+        for i in range(c):
+            if lam1 <= 0:
+                continue
+            if use_dir and nz_cols[i]:
+                A_part[g, i] = fixed[:, i]
+            else:
+                A_part[g, i] = _clip(rem[:, i], lam1)
+    S = A_part + Gamma @ U.T
+    name = "subgradient" if exact_subgradient else variant
+    return VDual(A_part, Gamma, S, name, thr)
+
+
+@dataclass(frozen=True)
+class UDual:
+    """A feasible U-step dual candidate: S = VᵀGamma."""
+
+    Gamma: np.ndarray  # (d, r), row-block norms ≤ λ2
+    S: np.ndarray  # (c, r)
+    threshold: float
+
+
+def u_step_dual(
+    N: np.ndarray,
+    V: np.ndarray,
+    U: np.ndarray,
+    sizes: tuple[int, ...],
+    lam2: float,
+    threshold: float = 0.0,
+    exact_subgradient: bool = False,
+) -> UDual:
+    """Choose Γ with ``VᵀΓ ≈ N = −∇q(U)``: directions at non-zero V^jU, fitted and clipped elsewhere."""
+    d, r = V.shape[0], U.shape[1]
+    thr = 0.0 if exact_subgradient else float(threshold)
+    Gamma = np.zeros((d, r))
+    if lam2 <= 0:
+        return UDual(Gamma, np.zeros_like(N), thr)
+    slices = modality_slices(sizes)
+    zero = []
+    for j, g in enumerate(slices):
+        Wj = V[g] @ U
+        wn = float(np.linalg.norm(Wj))
+        if wn > thr:
+            Gamma[g] = lam2 * Wj / wn
+        else:
+            zero.append(j)
+    if zero:
+        rows = np.concatenate([np.arange(slices[j].start, slices[j].stop) for j in zero])
+        rem = N - V.T @ Gamma
+        # Minimum-norm Γ_Z with V_Zᵀ Γ_Z = rem (least squares), then each block clipped.
+        fit = np.linalg.lstsq(V[rows].T, rem, rcond=None)[0]
+        Gamma[rows] = fit
+        for j in zero:
+            Gamma[slices[j]] = _clip(Gamma[slices[j]], lam2)
+    return UDual(Gamma, V.T @ Gamma, thr)

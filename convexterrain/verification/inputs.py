@@ -1,0 +1,65 @@
+"""Input coercion shared by the checks: arrays in, validated least-squares data out.
+
+The checks accept what the solvers accept (samples in rows): X (n, d); Y (n, r) or
+(n,); Z (n, c) one-hot or (n,) integer labels. Bad input raises
+:class:`~convexterrain.errors.DataError` through the package's validators.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._validation import as_float_matrix, check_modality_sizes, check_rows, labels_to_one_hot
+from ..errors import DataError
+from ..tral.objective import check_lambdas
+from ..tral.stats import LeastSquaresData
+
+
+def as_one_hot(Z: object, n: int) -> np.ndarray:
+    """Z as an (n, c) one-hot matrix; (n,) integer labels are converted."""
+    z = np.asarray(Z)
+    if z.ndim == 1:
+        return labels_to_one_hot(z, n)[0]
+    Zm = as_float_matrix(z, "Z")
+    check_rows(Zm, n, "Z")
+    return Zm
+
+
+def least_squares_data(
+    X: object, Y: object | None, Z: object | None, c: int | None = None
+) -> LeastSquaresData:
+    """Compressed (thin-QR) data of MATH.md §1; a missing Y or Z is taken as zero.
+
+    ``c`` gives the number of columns of a missing Z (the U-step does not need Z).
+    """
+    Xm = as_float_matrix(X, "X")
+    n = Xm.shape[0]
+    Ym = np.zeros((n, 1)) if Y is None else as_float_matrix(Y, "Y", allow_1d=True)
+    if Z is None:
+        if c is None:
+            raise DataError("Z is missing and the number of classes c is not given")
+        Zm = np.zeros((n, int(c)))
+    else:
+        Zm = as_one_hot(Z, n)
+    return LeastSquaresData.compressed(Xm, Ym, Zm)
+
+
+def sizes_and_lambdas(
+    modality_sizes: Sequence[int], d: int, lam1: float | None, lam2: float | None
+) -> tuple[tuple[int, ...], float, float]:
+    """Validated modality sizes and λ's (None → 0)."""
+    sizes = check_modality_sizes(modality_sizes, d)
+    l1 = 0.0 if lam1 is None else lam1
+    l2 = 0.0 if lam2 is None else lam2
+    check_lambdas(l1, l2)
+    return sizes, float(l1), float(l2)
+
+
+def as_block(a: object, name: str, shape: tuple[int, int]) -> np.ndarray:
+    """A V or U argument of the given shape (1-D accepted as one column)."""
+    m = as_float_matrix(a, name, allow_1d=True)
+    if m.shape != shape:
+        raise DataError(f"{name} must have shape {shape}, got {m.shape}")
+    return m

@@ -1,0 +1,232 @@
+"""``run_suite``: every check of the verification package on one problem, in one report.
+
+This is what ``convexterrain verify`` prints. Each row is either a *check* (its failure
+means the package is wrong: a monotone solver went up, a certified solver's point does
+not certify, step solvers disagree) or a *finding* (a measured property of the paper's
+claims: Algorithm 1 going up or stalling, F not being convex). Findings never make
+``SuiteReport.ok`` false; they are the evidence the suite exists to print.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validation import as_float_matrix
+from ..solvers.steps import representation_learning
+from ..tral.problem import TRALProblem
+from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
+from .convexity import DENSE_LIMIT, convexity_probe
+from .crosscheck import crosscheck_v_step, run_solver
+from .decrease import MONOTONE_CLAIMED, SOLVER_RTOL, family, objective_decrease
+from .inputs import as_one_hot
+from .kkt import kkt_v_step_from
+from .partial import certify_partial_problem
+from .reports import Report, fmt, jsonable
+
+
+@dataclass
+class SuiteRow:
+    """One line of the suite table."""
+
+    check: str
+    role: str  # "check" or "finding"
+    verdict: str  # PASS, FAIL, FINDING, INCOMPLETE, N/A
+    figures: str
+    report: Report | None = None
+
+
+@dataclass
+class SuiteReport:
+    """All rows of a suite run, its parameters and its run time."""
+
+    rows: list[SuiteRow] = field(default_factory=list)
+    params: dict = field(default_factory=dict)
+    runtime: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """True iff no *check* failed (findings and incomplete runs do not count)."""
+        return not any(r.verdict == "FAIL" for r in self.rows)
+
+    def table(self) -> str:
+        """A plain-text terminal table: check, verdict, figures."""
+        w1 = max([len("check")] + [len(r.check) for r in self.rows])
+        w2 = max([len("verdict")] + [len(r.verdict) for r in self.rows])
+        lines = [f"{'check':<{w1}}  {'verdict':<{w2}}  figures", f"{'-' * w1}  {'-' * w2}  {'-' * 7}"]
+        lines += [f"{r.check:<{w1}}  {r.verdict:<{w2}}  {r.figures}" for r in self.rows]
+        lines.append(f"overall: {'PASS' if self.ok else 'FAIL'} ({sum(r.role == 'check' for r in self.rows)} checks, "
+                     f"{sum(r.role == 'finding' for r in self.rows)} findings, {self.runtime:.1f} s)")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return jsonable({
+            "ok": self.ok, "params": self.params, "runtime_seconds": self.runtime,
+            "checks": [{"check": r.check, "role": r.role, "verdict": r.verdict, "figures": r.figures,
+                        "report": r.report.to_dict() if r.report is not None else None} for r in self.rows],
+        })
+
+
+class _Progress:
+    def __init__(self, enabled: bool):
+        self.enabled, self.t0 = enabled, time.perf_counter()
+
+    def __call__(self, msg: str) -> None:
+        if self.enabled:
+            print(f"[verify {time.perf_counter() - self.t0:6.1f}s] {msg}", file=sys.stderr, flush=True)
+
+
+def run_suite(
+    X: object,
+    Y: object,
+    Z: object,
+    modality_sizes: Sequence[int],
+    lam1: float = 0.1,
+    lam2: float = 0.1,
+    solvers: Sequence[str] = ("paper", "mm", "alternating"),
+    *,
+    names: Sequence[str] | None = None,
+    rtol: float = DEFAULT_RTOL,
+    tol: float = 1e-10,
+    max_iter: int = 2000,
+    time_budget: float = 22.0,
+    step_solvers: Sequence[str] | None = None,
+    progress: bool = True,
+) -> SuiteReport:
+    """Run the verification suite on one TRAL problem.
+
+    Parameters
+    ----------
+    X (n, d), Y (n, r) or (n,), Z (n, c) one-hot or (n,) labels, modality_sizes : the data.
+    lam1, lam2 : weights of Eq. (4).
+    solvers : solver names (``paper``, ``mm``, ``alternating``, ``alternating[scs]``, ``fast``...).
+    names : modality names for the KKT table.
+    rtol : tolerance of every certificate (bound ≤ rtol · max(1, |F|)).
+    tol, max_iter : stopping rule passed to every solver.
+    time_budget : seconds shared by the solvers (each gets an equal share of what the earlier
+        ones left as its ``time_limit``); a solver stopped by it is reported INCOMPLETE, not FAIL.
+    step_solvers : solvers of the V-step cross-check (default clarabel and mm, plus SCS when
+        d·c ≤ 1000 and OSQP when λ1 = λ2 = 0).
+    progress : print progress lines to stderr.
+
+    Returns
+    -------
+    SuiteReport
+    """
+    say = _Progress(progress)
+    t_start = time.perf_counter()
+    Xm = as_float_matrix(X, "X")
+    Zm = as_one_hot(Z, Xm.shape[0])
+    problem = TRALProblem.from_arrays(Xm, Y, Zm, modality_sizes, lam1, lam2)
+    d, c, r = problem.shape
+    params = {"n": int(Xm.shape[0]), "d": d, "c": c, "r": r, "modality_sizes": list(problem.modality_sizes),
+              "lam1": float(lam1), "lam2": float(lam2), "solvers": list(solvers), "rtol": rtol, "tol": tol,
+              "max_iter": max_iter, "time_budget": time_budget}
+    rows: list[SuiteRow] = []
+    cert = VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
+    results = {}
+    t_solvers = time.perf_counter()
+    for k, spec in enumerate(solvers):
+        # What the earlier solvers left of the budget is shared by the remaining ones.
+        per_solver = max(1.0, (time_budget - (time.perf_counter() - t_solvers)) / (len(solvers) - k))
+        say(f"solving with {spec} (time limit {per_solver:.0f} s)")
+        status, res = run_solver(problem, spec, tol=tol, max_iter=max_iter, time_limit=per_solver)
+        fam = family(spec)
+        if status != "ok":
+            rows.append(SuiteRow(f"solver[{spec}]", "finding", "N/A", f"{status}: {str(res)[:80]}"))
+            continue
+        results[spec] = res
+        claims = MONOTONE_CLAIMED.get(fam, True)
+        dec = objective_decrease(res, rtol=SOLVER_RTOL.get(fam, 1e-9), label=spec)
+        nup = dec.figures["n_increases"]
+        if claims:
+            verdict = "PASS" if dec.ok else "FAIL"
+        else:
+            verdict = "PASS" if dec.ok else "FINDING"
+        first = f"; first at t={dec.increases[0]['iteration']}" if nup else ""
+        rows.append(SuiteRow(f"decrease[{spec}]", "check" if claims else "finding", verdict,
+                             f"{nup} increases in {res.n_iter} iterations (tol {dec.rtol:g} rel; largest rel step up "
+                             f"{fmt(dec.largest_relative)}){first}; F {fmt(res.history[0])} -> {fmt(res.objective)}",
+                             dec))
+        say(f"certifying the final point of {spec}")
+        part = certify_partial_problem(problem, res.V, res.U, rtol, v_certifier=cert, label=spec)
+        rv, ru = part.v_step, part.u_step
+        figs = (f"F = {fmt(part.objective)}; V|U bound {fmt(rv.bound)} (rel {fmt(rv.relative_bound)}), "
+                f"U|V bound {fmt(ru.bound)} (rel {fmt(ru.relative_bound)}); {res.status} after "
+                f"{res.n_iter} it, {res.wall_time:.2f} s")
+        if not claims:
+            verdict = "PASS" if part.ok else "FINDING"
+            role = "finding"
+        elif not res.converged:
+            verdict, role = ("PASS" if part.ok else "INCOMPLETE"), "check"
+        else:
+            verdict, role = ("PASS" if part.ok else "FAIL"), "check"
+        rows.append(SuiteRow(f"partial_optimum[{spec}]", role, verdict, figs, part))
+    done = {k: v for k, v in results.items()}
+    if done:
+        best = min(done, key=lambda k: done[k].objective)
+        bres = done[best]
+        spread = ", ".join(f"{k} {fmt(v.objective - bres.objective)}" for k, v in done.items())
+        rows.append(SuiteRow("agreement[full problem]", "finding", "PASS" if all(
+            v.objective - bres.objective <= rtol * max(1.0, abs(bres.objective)) for v in done.values()) else "FINDING",
+            f"best F = {fmt(bres.objective)} ({best}); F - best: {spread}", None))
+        say(f"KKT residuals per modality at the final point of {best}")
+        kkt = kkt_v_step_from(cert, bres.V, bres.U, names)
+        worst = max(kkt.modalities, key=lambda m: m["relative_displacement"])
+        kkt_certified = any(row.check == f"partial_optimum[{best}]" and row.verdict == "PASS" for row in rows)
+        rows.append(SuiteRow(f"kkt[v_step, {best}]", "check" if kkt_certified else "finding",
+                             "PASS" if kkt.ok else ("FAIL" if kkt_certified else "FINDING"),
+                             f"worst modality {worst['name']}: rel residual {fmt(worst['relative_residual'])}, "
+                             f"rel Newton displacement {fmt(worst['relative_displacement'])} (tol {kkt.rtol:g}); "
+                             "violating: "
+                             f"{', '.join(kkt.violating) or 'none'}", kkt))
+        if step_solvers is None:
+            step_solvers = ["clarabel", "mm"] + (["scs"] if d * c <= 1000 else []) + (
+                ["osqp"] if problem.lam1 == 0 and problem.lam2 == 0 else [])
+        say(f"V-step cross-check at the U of {best}: {', '.join(step_solvers)}")
+        steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, mm_time_limit=max(2.0, time_budget / 4))
+        solved = [s for s in steps if s["status"] == "ok"]
+        vals = np.array([s["objective"] for s in solved])
+        bnds = np.array([s["bound"] for s in solved])
+        lo = float(np.max(vals - bnds)) if solved else float("nan")
+        # Every value minus its bound is a lower bound on the step minimum; each value must lie
+        # within its own bound (plus the tolerance) of the largest of those lower bounds.
+        agree = bool(solved) and bool(np.all(vals - lo <= bnds + rtol * max(1.0, float(np.abs(vals).max()))))
+        step_ok = agree and all(s["certified"] for s in solved)
+        step_figs = "; ".join(
+            f"{s['solver']} {s['objective']:.10g} (bound {fmt(s['bound'])}, {s['seconds']:.2f} s)"
+            if s["status"] == "ok" else f"{s['solver']} {s['status']}"
+            for s in steps
+        )
+        rows.append(SuiteRow("crosscheck[v_step]", "check", "PASS" if step_ok else "FAIL", step_figs,
+                             Report("crosscheck[v_step]", step_ok, "V-step solvers", {"steps": steps})))
+    say("Eq. (3) with clarabel and its group-lasso certificate")
+    try:
+        Vr = representation_learning(Xm, Zm, problem.modality_sizes, lam1, "clarabel")
+        rep = certify_representation(Vr, Xm, Zm, problem.modality_sizes, lam1, rtol=rtol)
+        rows.append(SuiteRow("certificate[eq3, clarabel]", "check", "PASS" if rep.ok else "FAIL",
+                             f"F = {fmt(rep.objective)}, bound {fmt(rep.bound)} (rel {fmt(rep.relative_bound)})", rep))
+    except Exception as exc:  # a solver failure is reported in the table, not raised
+        rows.append(SuiteRow("certificate[eq3, clarabel]", "check", "FAIL", f"{type(exc).__name__}: {exc}"[:120]))
+    say("convexity probe")
+    # The final point is probed only when its Hessian is small enough to be formed exactly:
+    # there the interesting number is an exact (usually positive) eigenvalue, and a loose
+    # Lanczos estimate of a positive one would mean nothing.
+    small = d * c + c * r <= DENSE_LIMIT
+    pts = [(f"final point of {k}", v.V, v.U) for k, v in done.items() if family(k) != "paper"][:1] if small else []
+    conv = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, points=None)
+    if pts:
+        extra = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, points=pts)
+        conv.probes.extend(extra.probes)
+        conv.figures["probes"] = conv.probes
+    probes = "; ".join(f"{p['point']}: eig {fmt(p['eigenvalue'])}" for p in conv.probes)
+    figs = (f"midpoint violation {fmt(conv.witness.get('violation', float('nan')))} at {conv.point} (t = "
+            f"{fmt(conv.witness.get('t', float('nan')))}); {probes}") if conv.violated else f"none found; {probes}"
+    rows.append(SuiteRow("convexity[F]", "finding", "FINDING" if conv.violated else "PASS", figs, conv))
+    runtime = time.perf_counter() - t_start
+    say(f"done in {runtime:.1f} s")
+    return SuiteReport(rows=rows, params=params, runtime=runtime)

@@ -1,0 +1,127 @@
+"""Cross-solver agreement, the suite report, the convergence study and the scripts."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from convexterrain import verification as cv
+from convexterrain.data.synthetic import make_tral_instance
+from convexterrain.tral import TRALProblem
+from convexterrain.verification.study import convergence_study, plot_from_csv, read_csv, write_csv
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def small_problem():
+    ds = make_tral_instance(n=150, modality_sizes=(3, 4, 2), n_classes=3, n_controls=2, seed=11)
+    return ds
+
+
+def test_crosscheck_statuses_and_agreement(small_problem):
+    ds = small_problem
+    prob = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.5, 0.5)
+    opts = {s: {"tol": 1e-10, "max_iter": 1000} for s in ("mm", "alternating[clarabel]")}
+    rep = cv.crosscheck_solvers(prob, ("paper", "mm", "alternating[clarabel]", "alternating[osqp]", "fast"),
+                                solver_options=opts, step_solvers=("clarabel", "mm", "osqp"))
+    status = {r["solver"]: r["status"] for r in rep.rows}
+    assert status == {"paper": "ok", "mm": "ok", "alternating[clarabel]": "ok",
+                      "alternating[osqp]": "not applicable", "fast": "not available"}
+    assert rep.ok, rep.summary
+    rows = {r["solver"]: r for r in rep.rows if r["status"] == "ok"}
+    assert rows["mm"]["partial_optimum"] and rows["alternating[clarabel]"]["partial_optimum"]
+    assert abs(rows["mm"]["objective"] - rows["alternating[clarabel]"]["objective"]) < 1e-6 * rows["mm"]["objective"]
+    assert {s["solver"]: s["status"] for s in rep.steps}["osqp"] == "not applicable"
+    json.dumps(rep.to_dict())
+
+
+def test_crosscheck_osqp_applies_when_unpenalised(small_problem):
+    ds = small_problem
+    prob = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.0, 0.0)
+    rep = cv.crosscheck_solvers(prob, ("mm",), solver_options={"mm": {"tol": 1e-12}},
+                                step_solvers=("clarabel", "osqp", "mm"))
+    assert all(s["status"] == "ok" and s["certified"] for s in rep.steps), rep.summary
+
+
+def test_run_suite_table_and_json(small_problem):
+    ds = small_problem
+    rep = cv.run_suite(ds.X, ds.Y[:, 0], ds.terrain, ds.modality_sizes, 10.0, 10.0, time_budget=20, progress=False,
+                       names=ds.modality_names)
+    assert rep.ok, rep.table()
+    table = rep.table()
+    for check in ("decrease[paper]", "decrease[mm]", "partial_optimum[alternating]", "kkt[v_step", "convexity[F]",
+                  "crosscheck[v_step]", "certificate[eq3, clarabel]"):
+        assert check in table
+    verdicts = {r.check: r.verdict for r in rep.rows}
+    assert verdicts["decrease[paper]"] == "FINDING"  # λ = 10: Algorithm 1 as printed increases F
+    assert verdicts["decrease[mm]"] == "PASS" and verdicts["convexity[F]"] == "FINDING"
+    d = rep.to_dict()
+    json.dumps(d)
+    assert d["ok"] is True and d["params"]["lam1"] == 10.0
+
+
+def test_suite_fails_when_a_monotone_solver_increases(small_problem, monkeypatch):
+    from convexterrain.verification import suite
+
+    real = suite.run_solver
+
+    def fake(problem, spec, **kw):
+        status, res = real(problem, spec, **kw)
+        if spec == "mm":
+            res.history[2] = res.history[1] * 1.01  # a monotone solver that went up
+        return status, res
+
+    monkeypatch.setattr(suite, "run_solver", fake)
+    ds = small_problem
+    rep = cv.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, 1.0, 1.0, solvers=("mm",), time_budget=10,
+                       progress=False)
+    assert not rep.ok
+    assert {r.check: r.verdict for r in rep.rows}["decrease[mm]"] == "FAIL"
+
+
+def test_convergence_study_csv_and_png(small_problem, tmp_path):
+    ds = small_problem
+    probs = [("lam=10", TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 10.0, 10.0))]
+    st = convergence_study(probs, ("paper", "mm"), max_iter=200, time_limit=10)
+    csv_path = write_csv(st.rows, tmp_path / "c.csv")
+    rows = read_csv(csv_path)
+    assert {r["solver"] for r in rows} == {"paper", "mm"}
+    assert min(r["gap"] for r in rows) >= -1e-9 * abs(st.references["lam=10"]["F_ref"])
+    assert any(r["increase"] for r in rows if r["solver"] == "paper")
+    assert not any(r["increase"] for r in rows if r["solver"] == "mm")
+    assert st.references["lam=10"]["partial_optimality"]["ok"]
+    png = plot_from_csv(csv_path, tmp_path / "c.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _load(script: str):
+    spec = importlib.util.spec_from_file_location(f"_script_{script}", ROOT / "verification" / f"{script}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_scripts_on_a_small_dataset(small_problem, tmp_path):
+    data = small_problem.save(tmp_path / "small.npz")
+    out = tmp_path / "dec.json"
+    code = _load("check_objective_decrease").main(["--data", str(data), "--out", str(out), "--grid", "10",
+                                                    "--solvers", "paper,mm", "--quiet"])
+    rep = json.loads(out.read_text())
+    assert code == 0 and rep["ok"]
+    paper = [r for r in rep["runs"] if r["solver"] == "paper"][0]
+    assert paper["role"] == "finding" and paper["report"]["figures"]["n_increases"] > 0
+    out = tmp_path / "conv.json"
+    assert _load("check_convexity").main(["--data", str(data), "--out", str(out), "--quiet"]) == 0
+    assert json.loads(out.read_text())["probe"]["figures"]["violated"] is True
+
+
+def test_reports_are_json_safe():
+    from convexterrain.verification.reports import jsonable
+
+    assert jsonable({"a": np.float64("inf"), "b": np.arange(2), "c": (np.bool_(True),)}) == {
+        "a": "inf", "b": [0, 1], "c": [True]}
