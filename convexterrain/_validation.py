@@ -108,3 +108,13 @@ def labels_to_one_hot(terrain: object, n: int, n_classes: int | None = None) -> 
     if missing:
         raise DataError(f"terrain class {missing[0]} has no samples (classes must be 0..c-1, each present)")
     return Z, labels
+
+
+def as_one_hot(Z: object, n: int) -> np.ndarray:
+    """Z as an (n, c) float matrix: (n,) integer labels are one-hot encoded, 2-D is validated."""
+    z = np.asarray(Z)
+    if z.ndim == 1:
+        return labels_to_one_hot(z, n)[0]
+    Zm = as_float_matrix(z, "Z")
+    check_rows(Zm, n, "Z")
+    return Zm

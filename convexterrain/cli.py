@@ -65,7 +65,7 @@ def _print_fit_report(rep: dict) -> None:
     from .report import format_table
 
     print(rep["dataset"])
-    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (centred data; MATH.md §2)\n")
+    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (centred data; docs/mathematics.md §2)\n")
     rows = []
     for name, f in rep["fits"].items():
         if "error" in f:

@@ -1,6 +1,6 @@
 """The ``TRAL`` estimator, scikit-learn style, above the model and the solvers.
 
-Intercept (MATH.md §2). Eq. (4) has no bias, and with centred features ``XV`` could not
+Intercept (docs/mathematics.md §2). Eq. (4) has no bias, and with centred features ``XV`` could not
 produce one-hot rows. With ``fit_intercept=True`` (default) the estimator centres X, Z and
 Y with their training means, solves Eq. (4) exactly on the centred data, and restores the
 means at prediction: ``ŷ = (x − x̄)ᵀ V U + ȳ`` and terrain scores ``(x − x̄)ᵀ V + z̄``.
@@ -26,7 +26,7 @@ from .tral.groups import group_sq_norms
 from .tral.problem import TRALProblem
 
 #: The four variants of Sec. V-B, by name: (λ1, λ2). The paper's prose swaps which λ
-#: serves classification and which behaviour; the equations are followed (MATH.md §2):
+#: serves classification and which behaviour; the equations are followed (docs/mathematics.md §2):
 #: λ1 weighs the R-norm (terrain), λ2 the A-norm (behaviour).
 VARIANTS: dict[str, tuple[float, float]] = {
     "lambda12=0": (0.0, 0.0),
@@ -65,7 +65,7 @@ class TRAL:
     objective_ : F(V_, U_) of Eq. (4) (on centred data when ``fit_intercept``).
     history_ : F at the start and after every iteration.
     n_iter_, converged_ : iterations done and whether ``tol`` was reached.
-    modality_importance_ : {"terrain": (m,), "behavior": (m,)}, each summing to 1 (MATH.md §8).
+    modality_importance_ : {"terrain": (m,), "behavior": (m,)}, each summing to 1 (docs/mathematics.md §8).
     classes_ : terrain labels in column order of V_.
     result_ : the full :class:`~convexterrain.solvers.SolverResult`.
     """
@@ -212,7 +212,7 @@ class TRAL:
 
 
 def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[int]) -> dict[str, np.ndarray]:
-    """Normalised modality importance (Fig. 6; MATH.md §8).
+    """Normalised modality importance (Fig. 6; docs/mathematics.md §8).
 
     terrain_j = Σ_i ‖v_i^j‖ and behavior_j = ‖V^jU‖_F, each divided by its sum over j.
     An all-zero read-out (every block zero) has no meaningful normalisation and is

@@ -8,10 +8,6 @@ import pytest
 from convexterrain.data.synthetic import make_tral_instance
 
 
-def centred(ds):
-    return ds.X - ds.X.mean(0), ds.Y - ds.Y.mean(0), ds.Z - ds.Z.mean(0)
-
-
 @pytest.fixture
 def small():
     """n=120, 4 modalities (2 informative), c=3, r=2, raw (uncentred) arrays."""

@@ -3,7 +3,7 @@
 Eq. (4) is not coercive in U: the V-terms depend on V alone and the behaviour terms on
 W = VU alone, so when the representation-optimal V loses rank, F can keep falling by
 shrinking V's weakest singular direction while U grows to keep VU. Centring Z (the
-estimator's intercept, MATH.md §2) makes this happen: the columns of centred Z sum to
+estimator's intercept, docs/mathematics.md §2) makes this happen: the columns of centred Z sum to
 zero, so the least-squares V of Eq. (1) has V·1 = 0 and rank ≤ c − 1.
 
 The script runs ``mm`` with no stopping test on the same generated instance twice, raw

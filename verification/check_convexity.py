@@ -1,4 +1,4 @@
-"""Is F of Eq. (4) convex, as the paper's Sec. IV states? Evidence on the data (MATH.md §3).
+"""Is F of Eq. (4) convex, as the paper's Sec. IV states? Evidence on the data (docs/mathematics.md §3).
 
 Evaluates the scalar counterexample f(v, u) = (v − 1)² + (uv − 1)², then probes F on the
 data at the origin, at Algorithm 1's least-squares start and at the final point of the

@@ -1,4 +1,4 @@
-"""Certify the solvers' final points and the convex steps (MATH.md §7).
+"""Certify the solvers' final points and the convex steps (docs/mathematics.md §7).
 
 For each solver (``mm``, ``alternating``, and ``paper`` as a finding) the final (V, U) gets a
 partial-optimality certificate (V given U, U given V) and per-modality KKT residuals. The

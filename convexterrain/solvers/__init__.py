@@ -1,9 +1,9 @@
 """TRAL solvers: one module per algorithm, same problem in, same ``SolverResult`` out.
 
 ========== =============================================================================
-paper      Algorithm 1 exactly as printed (keeps its flaws; MATH.md §4)
-mm         corrected majorise–minimise / IRLS, monotone (MATH.md §5)
-alternating exact block minimisation, conic V- and U-steps via cvxpy (MATH.md §6)
+paper      Algorithm 1 exactly as printed (keeps its flaws; docs/mathematics.md §4)
+mm         corrected majorise–minimise / IRLS, monotone (docs/mathematics.md §5)
+alternating exact block minimisation, conic V- and U-steps via cvxpy (docs/mathematics.md §6)
 fast       first-order method: not implemented yet (raises NotImplementedError)
 ========== =============================================================================
 """

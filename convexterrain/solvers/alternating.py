@@ -1,4 +1,4 @@
-"""Exact alternating (block-coordinate) minimisation with conic solvers (MATH.md §6).
+"""Exact alternating (block-coordinate) minimisation with conic solvers (docs/mathematics.md §6).
 
 Each V-step minimises F(·, U) exactly and each U-step F(V, ·) exactly, as cvxpy problems
 posed on the compressed least-squares data and solved by Clarabel (default), SCS, or

@@ -33,7 +33,7 @@ def solve_psd(K: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def smoothed_inverse_weights(sq_norms: np.ndarray, eps: float) -> np.ndarray:
-    """``1 / (2 sqrt(‖a‖² + ε²))``: the IRLS weight of a block with the smoothing of MATH.md §5.
+    """``1 / (2 sqrt(‖a‖² + ε²))``: the IRLS weight of a block with the smoothing of docs/mathematics.md §5.
 
     With ε > 0 the weight stays finite at zero blocks; the majorised function is then the
     smoothed norm ``sqrt(‖a‖² + ε²)``, which exceeds ``‖a‖`` by at most ε per block.

@@ -1,4 +1,4 @@
-"""Corrected majorise–minimise (IRLS) algorithm for Eq. (4) (``mm`` solver, MATH.md §5).
+"""Corrected majorise–minimise (IRLS) algorithm for Eq. (4) (``mm`` solver, docs/mathematics.md §5).
 
 Each norm is majorised at the current iterate by ``‖a‖ ≤ ‖a‖²/(2‖a_t‖) + ‖a_t‖/2``
 (equality at ``a = a_t``). With the block weights
@@ -32,7 +32,7 @@ from .result import SolverResult, iterate
 
 
 def mm_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> np.ndarray:
-    """One majorise–minimise V-step (U fixed), the dc × dc system of MATH.md §5."""
+    """One majorise–minimise V-step (U fixed), the dc × dc system of docs/mathematics.md §5."""
     data, sizes = problem.data, problem.modality_sizes
     d, c, _ = problem.shape
     G = data.gram

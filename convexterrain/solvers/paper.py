@@ -1,6 +1,6 @@
 """Algorithm 1 of the TRAL paper, exactly as printed (``paper`` solver).
 
-This solver keeps the algorithm's flaws on purpose (MATH.md §4): it is what the paper
+This solver keeps the algorithm's flaws on purpose (docs/mathematics.md §4): it is what the paper
 describes, so the verification suite can measure it. Every reading needed to make the
 printed steps computable is marked ``READING`` where it is made. Nothing else is changed.
 """
@@ -34,7 +34,7 @@ def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: floa
     V_new = np.empty_like(V)
     for i in range(V.shape[1]):
         # Step 7 / Eq. (8) as printed: the behaviour loss ‖XVU − Y‖² and the A-norm's
-        # dependence on U do not appear in this update (MATH.md §4). Kept.
+        # dependence on U do not appear in this update (docs/mathematics.md §4). Kept.
         K = G + np.diag(problem.lam1 * d_v[:, i] + problem.lam2 * d_hat)
         V_new[:, i] = solve_psd(K, data.xtz[:, i])
     return V_new

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float_matrix, check_modality_sizes, labels_to_one_hot
+from .._validation import as_float_matrix, as_one_hot, check_modality_sizes
 from ..errors import DataError, SolverError
 from ..tral.conic import representation_problem, u_step_problem, v_step_problem
 from ..tral.objective import check_lambdas, check_vu
@@ -23,7 +23,7 @@ _STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm")
 
 def _problem(X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam1: float, lam2: float) -> TRALProblem:
     X = as_float_matrix(X, "X")
-    Z = Z if np.asarray(Z).ndim == 2 else labels_to_one_hot(Z, X.shape[0])[0]
+    Z = as_one_hot(Z, X.shape[0])
     return TRALProblem.from_arrays(X, Y, Z, modality_sizes, lam1, lam2)
 
 
@@ -55,7 +55,7 @@ def solve_v_step(
     eps: float = 1e-10,
     **options: object,
 ) -> np.ndarray:
-    """argmin_V F(V, U) for fixed U (the convex V-step of Eq. 4; MATH.md §5–6).
+    """argmin_V F(V, U) for fixed U (the convex V-step of Eq. 4; docs/mathematics.md §5–6).
 
     Parameters
     ----------
@@ -125,12 +125,11 @@ def representation_learning(
 
     Eq. (3) separates over the c columns into group lassos with the modalities as groups;
     in the ``(1/2n)‖z − Xv‖² + α Σ_g ‖v_g‖`` convention of group-lasso libraries that is
-    ``α = λ1 / (2n)`` (MATH.md §2).
+    ``α = λ1 / (2n)`` (docs/mathematics.md §2).
     """
     name = check_solver_name(solver, _STEP_SOLVERS)
     X = as_float_matrix(X, "X")
     check_lambdas(lam1)
-    Z = Z if np.asarray(Z).ndim == 2 else labels_to_one_hot(Z, X.shape[0])[0]
     # With Y = 0 and U = 0 the V-step objective is exactly Eq. (3).
     prob = _problem(X, np.zeros((X.shape[0], 1)), Z, check_modality_sizes(modality_sizes, X.shape[1]), lam1, 0.0)
     if name == "mm":

@@ -1,9 +1,9 @@
-"""cvxpy formulations of the convex TRAL sub-problems (MATH.md §6).
+"""cvxpy formulations of the convex TRAL sub-problems (docs/mathematics.md §6).
 
 Each builder returns a small object holding the ``cp.Problem`` and its variable, so a
 user can hand the problem to any installed solver, print it, or inspect its size. The
 problems are posed on :class:`LeastSquaresData`; with ``LeastSquaresData.compressed``
-their size does not grow with n (MATH.md §1), with ``LeastSquaresData.raw`` they are the
+their size does not grow with n (docs/mathematics.md §1), with ``LeastSquaresData.raw`` they are the
 naive form kept for cross-checking. The constants ``cz``, ``cy`` are included, so the
 optimal value of a V-step problem equals ``min_V F(V, U)`` on the scale of Eq. (4).
 
@@ -54,7 +54,7 @@ def representation_problem(data: LeastSquaresData, modality_sizes: Sequence[int]
 def v_step_problem(
     data: LeastSquaresData, modality_sizes: Sequence[int], lam1: float, lam2: float, U: np.ndarray | None = None
 ) -> ConicStep:
-    """min_V ‖XV − Z‖² + ‖XVU − Y‖² + λ1 ‖V‖_R + λ2 ‖VU‖_A with U a parameter (MATH.md §6)."""
+    """min_V ‖XV − Z‖² + ‖XVU − Y‖² + λ1 ‖V‖_R + λ2 ‖VU‖_A with U a parameter (docs/mathematics.md §6)."""
     V = cp.Variable((data.d, data.c), name="V")
     Up = cp.Parameter((data.c, data.r), name="U")
     if U is not None:

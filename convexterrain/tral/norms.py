@@ -83,7 +83,7 @@ class ANorm:
     -----
     With ``Γ_j = V^jU/‖V^jU‖_F`` (any ``‖Γ_j‖_F ≤ 1`` where ``V^jU = 0``), the
     subdifferentials are ``∂_V = {[Γ_j Uᵀ]_j}`` and ``∂_U = {Σ_j V^jᵀ Γ_j}``
-    (MATH.md §7). The prox in W-space is row-block soft-thresholding; in V-space for a
+    (docs/mathematics.md §7). The prox in W-space is row-block soft-thresholding; in V-space for a
     general U it has no closed form.
     """
 
@@ -142,7 +142,7 @@ class ANorm:
 def ball_constrained_lstsq(A: np.ndarray, U: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
     """Solve ``min ‖A + lam Γ Uᵀ‖_F`` over ``‖Γ‖_F ≤ 1`` exactly; return (Γ, minimum).
 
-    This is the per-modality minimum-norm subgradient problem of MATH.md §7 for a block
+    This is the per-modality minimum-norm subgradient problem of docs/mathematics.md §7 for a block
     with ``V^jU = 0``. With the thin SVD ``U = P S Qᵀ`` the objective splits into
     ``‖A(I − PPᵀ)‖² + Σ_l ‖a_l + lam s_l γ_l‖²`` (``a_l = A p_l``, ``γ_l = Γ q_l``), whose
     ball-constrained minimiser is ``γ_l = −lam s_l a_l/(lam² s_l² + μ)`` with the

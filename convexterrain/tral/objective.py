@@ -3,7 +3,7 @@
     F(V, U) = ‖XV − Z‖²_F + ‖XVU − Y‖²_F + λ1 ‖V‖_R + λ2 ‖VU‖_A
 
 with raw sums of squares (no 1/n), exactly as printed. Eq. (4) writes ``λ1 ‖V‖_C``: a
-typo for the R-norm of Eq. (2), which is what Eq. (3) and Sec. III-A define (MATH.md §2).
+typo for the R-norm of Eq. (2), which is what Eq. (3) and Sec. III-A define (docs/mathematics.md §2).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Least-squares data in raw or compressed (thin-QR) form (MATH.md §1).
+"""Least-squares data in raw or compressed (thin-QR) form (docs/mathematics.md §1).
 
 Every TRAL loss is ``‖A V − Bz‖² + cz`` and ``‖A V U − By‖² + cy`` for one of two
 equivalent data sets:

@@ -1,7 +1,7 @@
 """Verification of TRAL solutions: every printed number comes with evidence.
 
 ==========================  =====================================================================
-certificates                proven bounds on F − min F for the V-step, U-step and Eq. (3) (MATH.md §7)
+certificates                proven bounds on F − min F for the V-step, U-step and Eq. (3) (docs/mathematics.md §7)
 kkt                         per-modality KKT residuals and Newton displacements of the V-step
 decrease                    increases of F along a solver's history (Theorem 1's first claim)
 crosscheck                  several solvers on one problem: convex steps must agree, full runs compared

@@ -1,4 +1,4 @@
-"""Optimality certificates for the convex TRAL steps (MATH.md §7).
+"""Optimality certificates for the convex TRAL steps (docs/mathematics.md §7).
 
 A certificate is a *proven* upper bound on the suboptimality of a point for one convex
 step: the V-step min_V F(V, U), the U-step min_U F(V, U) and Eq. (3). Two bounds are
@@ -14,7 +14,7 @@ range of G and S_n orthogonal to it,
 where P = λ1 R + λ2 A (Eqs. 2, 5) and κ = F_U(V) · max(a/λ1, b/λ2) pays for S_n: a and b
 are the largest block norms of S_n's R- and A-parts, and the minimiser satisfies
 λ1 R(V*) + λ2 A(V*) ≤ F_U(V*) ≤ F_U(V) because q ≥ 0. With non-singular G, S_n = 0 and
-this is the classical gap c0 − ⟨C, G⁻¹CM⁻¹⟩ of MATH.md §7 (C = B − S/2), rewritten so
+this is the classical gap c0 − ⟨C, G⁻¹CM⁻¹⟩ of docs/mathematics.md §7 (C = B − S/2), rewritten so
 that no large constant cancels: the first term is the exact excess of the quadratic
 q + ⟨S_r, ·⟩ over its minimum. The U-step is the same with A → AV and M → I.
 

@@ -1,4 +1,4 @@
-"""Convexity probes for F(V, U) of Eq. (4) (MATH.md §3).
+"""Convexity probes for F(V, U) of Eq. (4) (docs/mathematics.md §3).
 
 The paper's proof of Theorem 1 ends "because our objective function is convex, Algorithm 1
 converges to the global optimal solution". F is biconvex (convex in V for fixed U and in U
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from .._validation import as_one_hot
 from ..solvers.init import least_squares_init
 from ..tral.problem import TRALProblem
-from .inputs import as_one_hot
 from .reports import Report, fmt
 
 DENSE_LIMIT = 600  # Hessians up to this dimension are formed densely; beyond, Lanczos (eigsh)
@@ -173,7 +173,7 @@ def convexity_probe(
 
 
 def scalar_counterexample() -> ConvexityReport:
-    """MATH.md §3: d = c = r = m = 1, X = Z = Y = [1], λ = 0, f(v, u) = (v − 1)² + (uv − 1)².
+    """docs/mathematics.md §3: d = c = r = m = 1, X = Z = Y = [1], λ = 0, f(v, u) = (v − 1)² + (uv − 1)².
 
     f(½, ½) = 0.8125 and f(−½, −½) = 2.8125 average 1.8125, below f(0, 0) = 2 at the
     midpoint. Evaluated with the package's own objective.

@@ -1,4 +1,4 @@
-"""Dual-feasible candidates S for the two block steps (MATH.md §7).
+"""Dual-feasible candidates S for the two block steps (docs/mathematics.md §7).
 
 V-step (U fixed). The penalty λ1 R(V) + λ2 A(V, U) is a sum of norms of linear images
 of V, so for every

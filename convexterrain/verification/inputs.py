@@ -11,26 +11,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float_matrix, check_modality_sizes, check_rows, labels_to_one_hot
+from .._validation import as_float_matrix, as_one_hot, check_modality_sizes
 from ..errors import DataError
 from ..tral.objective import check_lambdas
 from ..tral.stats import LeastSquaresData
 
 
-def as_one_hot(Z: object, n: int) -> np.ndarray:
-    """Z as an (n, c) one-hot matrix; (n,) integer labels are converted."""
-    z = np.asarray(Z)
-    if z.ndim == 1:
-        return labels_to_one_hot(z, n)[0]
-    Zm = as_float_matrix(z, "Z")
-    check_rows(Zm, n, "Z")
-    return Zm
-
-
 def least_squares_data(
     X: object, Y: object | None, Z: object | None, c: int | None = None
 ) -> LeastSquaresData:
-    """Compressed (thin-QR) data of MATH.md §1; a missing Y or Z is taken as zero.
+    """Compressed (thin-QR) data of docs/mathematics.md §1; a missing Y or Z is taken as zero.
 
     ``c`` gives the number of columns of a missing Z (the U-step does not need Z).
     """

@@ -1,4 +1,4 @@
-"""KKT residuals of the V-step per modality block (MATH.md §7), and of the U-step.
+"""KKT residuals of the V-step per modality block (docs/mathematics.md §7), and of the U-step.
 
 At a minimiser of the V-step, 0 ∈ ∇q(V) + λ1 ∂R(V) + λ2 ∂_V A(V, U): block (j, i) of the
 subgradient is λ1 v/‖v‖ where v = V[g_j, i] ≠ 0 (any ‖s‖ ≤ λ1 at zero), plus λ2 Γ_j Uᵀ

@@ -1,4 +1,4 @@
-"""Partial optimality of a final (V, U) (MATH.md §3, §7).
+"""Partial optimality of a final (V, U) (docs/mathematics.md §3, §7).
 
 F is biconvex, so what a correct descent method can guarantee at a limit point is that
 each block is optimal given the other: V minimises F(·, U) and U minimises F(V, ·). This

@@ -5,7 +5,7 @@ Both convex block steps of Eq. (4) have the form
     f(X) = ‖D X M^{1/2}‖²-type quadratic + linear,   Hessian 2 (M ⊗ DᵀD),
 
 with D = A (the least-squares design, k × d) and M = I + UUᵀ for the V-step, and D = AV,
-M = I for the U-step (MATH.md §7). For a dual candidate S the certificate needs
+M = I for the U-step (docs/mathematics.md §7). For a dual candidate S the certificate needs
 
     q(X) + ⟨S, X⟩ − inf_X' [q(X') + ⟨S, X'⟩] = ⟨E, (DᵀD)⁺ E M⁻¹⟩,   E = (∇q(X) + S)/2,
 

@@ -16,14 +16,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validation import as_float_matrix
+from .._validation import as_float_matrix, as_one_hot
 from ..solvers.steps import representation_learning
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
 from .convexity import DENSE_LIMIT, convexity_probe
 from .crosscheck import crosscheck_v_step, run_solver
 from .decrease import MONOTONE_CLAIMED, SOLVER_RTOL, family, objective_decrease
-from .inputs import as_one_hot
 from .kkt import kkt_v_step_from
 from .partial import certify_partial_problem
 from .reports import Report, fmt, jsonable

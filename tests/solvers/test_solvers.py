@@ -86,7 +86,7 @@ def test_paper_updates_match_printed_formulas_by_hand():
 
 def test_paper_ignores_the_behaviour_loss():
     # Eq. (8) has no Y in it: with λ = 0, V never moves from the least-squares start,
-    # whatever Y is (MATH.md §4). A correct V-step would change V with Y.
+    # whatever Y is (docs/mathematics.md §4). A correct V-step would change V with Y.
     p = _problem(1, 0.0, 0.0)
     res = solve(p, "paper", max_iter=5, tol=0.0)
     V0, _ = least_squares_init(p)

@@ -1,4 +1,4 @@
-"""Certificates are valid upper bounds on the suboptimality, tight at optima (MATH.md §7)."""
+"""Certificates are valid upper bounds on the suboptimality, tight at optima (docs/mathematics.md §7)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Monotone-decrease reports and convexity probes (Theorem 1's claims; MATH.md §3)."""
+"""Monotone-decrease reports and convexity probes (Theorem 1's claims; docs/mathematics.md §3)."""
 
 from __future__ import annotations
 
