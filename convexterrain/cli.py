@@ -20,10 +20,16 @@ def _demo_dataset(seed: int):
     return make_tral_instance(seed=seed, **_DEMO)
 
 
-def _load(path: str | None, seed: int):
+def _load(args: argparse.Namespace):
     from .data import load_dataset
 
-    return _demo_dataset(seed) if path is None else load_dataset(path)
+    if args.sim:
+        if args.data:
+            raise DataError("give either --data or --sim, not both")
+        from .repro import default_dataset
+
+        return default_dataset(progress=not args.json)
+    return _demo_dataset(args.seed) if args.data is None else load_dataset(args.data)
 
 
 def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: int) -> dict:
@@ -90,7 +96,7 @@ def _print_fit_report(rep: dict) -> None:
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    ds = _load(args.data, args.seed)
+    ds = _load(args)
     rep = _fit_report(ds, args.lam1, args.lam2, args.solvers.split(","), args.max_iter)
     if args.json:
         print(json.dumps(rep, indent=2))
@@ -119,7 +125,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_verify(args: argparse.Namespace) -> int:
     from . import verification
 
-    ds = _load(args.data, args.seed)
+    ds = _load(args)
     report = verification.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, lam1=args.lam1, lam2=args.lam2)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
@@ -134,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     def data_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--data", help="a TerrainDataset .npz (default: a generated instance)")
+        p.add_argument("--sim", action="store_true",
+                       help="the default simulated dataset (5 terrains x 20 runs, 4000 samples; built and cached on "
+                            "first use, a few minutes)")
         p.add_argument("--seed", type=int, default=0, help="seed of the generated instance")
         p.add_argument("--lam1", type=float, default=0.1, help="weight of the R-norm (Eq. 2)")
         p.add_argument("--lam2", type=float, default=0.1, help="weight of the A-norm (Eq. 5)")

@@ -95,3 +95,15 @@ def test_subset_renumbers_labels():
     assert sub.terrain_names == ("grass", "rock") and list(sub.terrain) == [0, 1, 0, 1]
     with pytest.raises(ct.DataError, match="no samples"):
         _ds().subset(np.zeros(6, bool))
+
+
+def test_saved_file_gets_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    umask = os.umask(0o022)
+    try:
+        p = _ds().save(tmp_path / "perm.npz")
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o644
