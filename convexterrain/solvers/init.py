@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..tral.objective import check_vu
 from ..tral.problem import TRALProblem
 
 
@@ -25,8 +26,6 @@ def least_squares_init(problem: TRALProblem, rcond: float = 1e-10) -> tuple[np.n
 
 def resolve_start(problem: TRALProblem, V0: np.ndarray | None, U0: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """The user's start if given (validated), else :func:`least_squares_init`."""
-    from ..tral.objective import check_vu
-
     if V0 is None and U0 is None:
         return least_squares_init(problem)
     d, c, r = problem.shape

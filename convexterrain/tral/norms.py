@@ -52,23 +52,25 @@ class RNorm:
             scale = np.where(norms > step, 1.0 - step / norms, 0.0)
         return scale * V
 
-    def subdiff_distance(self, V: np.ndarray, grad: np.ndarray, lam: float) -> np.ndarray:
+    def subdiff_distance(self, V: np.ndarray, grad: np.ndarray, lam: float, zero_tol: float = 0.0) -> np.ndarray:
         """Distance of ``-grad`` to ``lam · ∂‖V‖_R`` per block, as an (m, c) array.
 
         ``grad`` is the gradient of the smooth part at V. A non-zero block has the single
-        subgradient ``lam v/‖v‖``; a zero block has the ball of radius ``lam``.
+        subgradient ``lam v/‖v‖``; a zero block has the ball of radius ``lam``. Blocks of
+        norm ≤ ``zero_tol`` are treated as zero: interior-point and IRLS solutions leave
+        "zero" blocks at ~1e-10, where ``v/‖v‖`` is a direction of rounding noise.
         """
+        support = self.generalized_support(V, zero_tol)
+        nz = np.repeat(support, self.modality_sizes, axis=0)
         norms = np.repeat(self.block_norms(V), self.modality_sizes, axis=0)
-        nz = np.repeat(self.block_norms(V) > 0, self.modality_sizes, axis=0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            resid = np.where(nz, grad + lam * V / np.where(nz, norms, 1.0), 0.0)
+        resid = np.where(nz, grad + lam * V / np.where(nz, norms, 1.0), 0.0)
         d_nz = np.sqrt(group_sq_norms(resid, self.modality_sizes))
         d_zero = np.maximum(0.0, np.sqrt(group_sq_norms(np.where(nz, 0.0, grad), self.modality_sizes)) - lam)
-        return np.where(self.block_norms(V) > 0, d_nz, d_zero)
+        return np.where(support, d_nz, d_zero)
 
-    def generalized_support(self, V: np.ndarray) -> np.ndarray:
-        """Boolean (m, c): which blocks are non-zero."""
-        return self.block_norms(V) > 0
+    def generalized_support(self, V: np.ndarray, zero_tol: float = 0.0) -> np.ndarray:
+        """Boolean (m, c): which blocks have norm above ``zero_tol``."""
+        return self.block_norms(V) > zero_tol
 
 
 @dataclass(frozen=True)
@@ -118,25 +120,29 @@ class ANorm:
             scale = np.where(norms > step, 1.0 - step / norms, 0.0)
         return scale * W
 
-    def subdiff_distance_v(self, V: np.ndarray, U: np.ndarray, grad: np.ndarray, lam: float) -> np.ndarray:
+    def subdiff_distance_v(
+        self, V: np.ndarray, U: np.ndarray, grad: np.ndarray, lam: float, zero_tol: float = 0.0
+    ) -> np.ndarray:
         """Distance of ``-grad`` (d × c) to ``lam · ∂_V ‖VU‖_A`` per modality, (m,) array.
 
-        Non-zero blocks have a single subgradient. For a block with ``V^jU = 0`` the
-        distance is ``min_{‖Γ‖_F ≤ 1} ‖grad_j + lam Γ Uᵀ‖_F``, solved exactly by
+        Non-zero blocks have a single subgradient. For a block with ``V^jU = 0`` (norm ≤
+        ``zero_tol``, see :meth:`RNorm.subdiff_distance`) the distance is
+        ``min_{‖Γ‖_F ≤ 1} ‖grad_j + lam Γ Uᵀ‖_F``, solved exactly by
         :func:`ball_constrained_lstsq`.
         """
         out = np.empty(len(self.modality_sizes))
-        norms = self.block_norms(V, U)
+        support = self.generalized_support(V, U, zero_tol)
         gam_u = self.subgradient_v(V, U)
         for j, g in enumerate(modality_slices(self.modality_sizes)):
-            if norms[j] > 0:
+            if support[j]:
                 out[j] = np.linalg.norm(grad[g] + lam * gam_u[g])
             else:
                 _, out[j] = ball_constrained_lstsq(grad[g], U, lam)
         return out
 
-    def generalized_support(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
-        return self.block_norms(V, U) > 0
+    def generalized_support(self, V: np.ndarray, U: np.ndarray, zero_tol: float = 0.0) -> np.ndarray:
+        """Boolean (m,): which blocks ``V^jU`` have Frobenius norm above ``zero_tol``."""
+        return self.block_norms(V, U) > zero_tol
 
 
 def ball_constrained_lstsq(A: np.ndarray, U: np.ndarray, lam: float) -> tuple[np.ndarray, float]:

@@ -126,3 +126,54 @@ def test_objective_rejects_bad_input(bad, match):
         ct.tral_objective(
             args["V"], args["U"], args["X"], args["Y"], args["Z"], args["sizes"], args["lam1"], args["lam2"]
         )
+
+
+def test_subdiff_distances_vanish_at_the_optimum_only(small, rng):
+    X, Y, Z, sizes = small
+    lam, tol = 40.0, 1e-7  # solvers leave "zero" blocks at ~1e-10, hence zero_tol
+    R, A = RNorm(sizes), ANorm(sizes)
+    Vr = ct.representation_learning(X, Z, sizes, lam, solver="mm")
+    assert not R.generalized_support(Vr, tol).all()  # λ1 = 40 zeroes some (modality, class) blocks
+    assert R.generalized_support(Vr).all()  # ... to rounding only, not exactly
+    assert R.subdiff_distance(Vr, 2 * X.T @ (X @ Vr - Z), lam, tol).max() < 1e-3 * lam
+    Vp = Vr + 1e-2 * rng.standard_normal(Vr.shape)
+    assert R.subdiff_distance(Vp, 2 * X.T @ (X @ Vp - Z), lam, tol).max() > 1e-2 * lam
+
+    # The V-step with the A-norm only (λ1 = 0).
+    def grad(V, U):
+        return 2 * X.T @ (X @ V - Z) + 2 * X.T @ (X @ V @ U - Y) @ U.T
+
+    U = rng.standard_normal((Z.shape[1], Y.shape[1]))
+    Va = ct.solve_v_step(X, Y, Z, U, sizes, 0.0, lam, solver="clarabel")
+    assert not A.generalized_support(Va, U, tol).all()
+    assert A.subdiff_distance_v(Va, U, grad(Va, U), lam, tol).max() < 1e-3 * lam
+    Vq = Va + 1e-2 * rng.standard_normal(Va.shape)
+    assert A.subdiff_distance_v(Vq, U, grad(Vq, U), lam, tol).max() > 1e-2 * lam
+
+
+def test_subdiff_distance_at_a_zero_block_by_hand():
+    R = RNorm((2,))
+    V = np.zeros((2, 1))
+    grad = np.array([[3.0], [4.0]])  # ‖grad‖ = 5
+    assert R.subdiff_distance(V, grad, 2.0)[0, 0] == pytest.approx(3.0)  # 5 − λ
+    assert R.subdiff_distance(V, grad, 7.0)[0, 0] == 0.0  # inside the ball
+    A = ANorm((2,))
+    # V^jU = 0 with U = [1]: min over ‖Γ‖ ≤ 1 of ‖grad + λΓ‖ = max(0, 5 − λ).
+    assert A.subdiff_distance_v(V, np.ones((1, 1)), grad, 2.0)[0] == pytest.approx(3.0)
+    assert A.subdiff_distance_v(V, np.ones((1, 1)), grad, 9.0)[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_prox_in_w_space(rng):
+    sizes = (2, 3)
+    A = ANorm(sizes)
+    W = rng.standard_normal((5, 2))
+    P = A.prox_w(W, 1.0)
+    for g in (slice(0, 2), slice(2, 5)):
+        nrm = np.linalg.norm(W[g])
+        np.testing.assert_allclose(P[g], max(0.0, 1 - 1.0 / nrm) * W[g])
+
+    def val(Q):
+        return 0.5 * np.sum((Q - W) ** 2) + A.value(Q, np.eye(2))
+
+    for _ in range(200):
+        assert val(P) <= val(P + 0.05 * rng.standard_normal(W.shape)) + 1e-12
