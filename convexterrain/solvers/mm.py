@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import scipy.linalg
 
 from ..tral.groups import group_sq_norms
 from ..tral.problem import TRALProblem
@@ -30,29 +31,112 @@ from .init import resolve_start
 from .linalg import smoothed_inverse_weights, solve_psd
 from .result import SolverResult, iterate
 
+# Above this many unknowns (d·c) the V-step uses preconditioned conjugate gradients instead
+# of a dense dc × dc Cholesky: at d = 500, c = 5 the dense factorisation is ~5 Gflop per
+# iteration, the c preconditioner factorisations below ~0.2 Gflop.
+DENSE_MAX_UNKNOWNS = 1500
+PCG_RTOL = 1e-11
+PCG_MAX_ITER = 500
 
-def mm_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> np.ndarray:
-    """One majorise–minimise V-step (U fixed), the dc × dc system of docs/mathematics.md §5."""
-    data, sizes = problem.data, problem.modality_sizes
+
+def _v_step_weights(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """λ1 D_i stacked as a (d, c) array and λ2 D̂ as a (d,) vector (zeros when the λ is 0)."""
+    sizes = problem.modality_sizes
     d, c, _ = problem.shape
-    G = data.gram
-    UUt = U @ U.T
+    w = np.zeros((d, c))
+    if problem.lam1 > 0:
+        w = problem.lam1 * np.repeat(smoothed_inverse_weights(group_sq_norms(V, sizes), eps), sizes, axis=0)
+    w_hat = np.zeros(d)
+    if problem.lam2 > 0:
+        w_hat = problem.lam2 * np.repeat(smoothed_inverse_weights(group_sq_norms(V @ U, sizes).sum(axis=1), eps), sizes)
+    return w, w_hat
+
+
+def _v_step_dense(G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    d, c = rhs.shape
     # (I + UUᵀ) ⊗ G, column-stacked vec: block (a, b) is (I + UUᵀ)[a, b] · G.
     K = np.kron(np.eye(c) + UUt, G)
-    diag = np.zeros(d * c)
-    if problem.lam1 > 0:
-        d_v = np.repeat(smoothed_inverse_weights(group_sq_norms(V, sizes), eps), sizes, axis=0)
-        diag += problem.lam1 * d_v.ravel(order="F")
-    K[np.diag_indices_from(K)] += diag
-    if problem.lam2 > 0:
-        d_hat = np.repeat(smoothed_inverse_weights(group_sq_norms(V @ U, sizes).sum(axis=1), eps), sizes)
-        # λ2 (UUᵀ ⊗ D̂): D̂ is diagonal, so block (a, b) only adds λ2 UUᵀ[a, b] d̂ to its diagonal.
-        idx = np.arange(d)
-        for a in range(c):
-            for b in range(c):
-                K[a * d + idx, b * d + idx] += problem.lam2 * UUt[a, b] * d_hat
-    rhs = (data.xtz + data.xty @ U.T).ravel(order="F")
-    return solve_psd(K, rhs).reshape((d, c), order="F")
+    K[np.diag_indices_from(K)] += w.ravel(order="F")
+    # λ2 (UUᵀ ⊗ D̂): D̂ is diagonal, so block (a, b) only adds λ2 UUᵀ[a, b] d̂ to its diagonal.
+    idx = np.arange(d)
+    for a in range(c):
+        for b in range(c):
+            K[a * d + idx, b * d + idx] += UUt[a, b] * w_hat
+    return solve_psd(K, rhs.ravel(order="F")).reshape((d, c), order="F")
+
+
+def _v_step_pcg(
+    G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarray, rhs: np.ndarray, V0: np.ndarray
+) -> np.ndarray | None:
+    """The V-step system by conjugate gradients, warm-started at the current V.
+
+    With UUᵀ = Q diag(s) Qᵀ, the change of variables V ↦ VQ makes (I + UUᵀ) ⊗ G and
+    UUᵀ ⊗ D̂ block-diagonal, with blocks (1 + s_a) G + s_a λ2 D̂; only the λ1 term couples the
+    rotated columns. The preconditioner keeps its block-diagonal part,
+    diag(Σ_i Q_ia² λ1 D_i), so it is exact when λ1 = 0. CG started at the current V decreases
+    the quadratic surrogate at every step, so an early stop keeps the MM descent property.
+    Returns None when a preconditioner block is not positive definite (singular G without
+    penalty), so the caller can fall back to the dense solve.
+    """
+    s, Q = np.linalg.eigh(UUt)
+    s = np.maximum(s, 0.0)
+    factors = []
+    try:
+        for a in range(Q.shape[0]):
+            Pa = (1.0 + s[a]) * G
+            Pa[np.diag_indices_from(Pa)] += s[a] * w_hat + w @ (Q[:, a] ** 2)
+            factors.append(scipy.linalg.cho_factor(Pa, lower=True, check_finite=False))
+    except np.linalg.LinAlgError:
+        return None
+
+    def apply_k(X: np.ndarray) -> np.ndarray:
+        return G @ X + (G @ X) @ UUt + w_hat[:, None] * (X @ UUt) + w * X
+
+    def apply_pinv(R: np.ndarray) -> np.ndarray:
+        Rt = R @ Q
+        Xt = np.column_stack([scipy.linalg.cho_solve(f, Rt[:, a], check_finite=False) for a, f in enumerate(factors)])
+        return Xt @ Q.T
+
+    X = V0.copy()
+    R = rhs - apply_k(X)
+    Zp = apply_pinv(R)
+    P = Zp.copy()
+    rz = float(np.sum(R * Zp))
+    stop = PCG_RTOL * float(np.linalg.norm(rhs))
+    for _ in range(PCG_MAX_ITER):
+        if float(np.linalg.norm(R)) <= stop or rz <= 0.0:
+            break
+        KP = apply_k(P)
+        alpha = rz / float(np.sum(P * KP))
+        X += alpha * P
+        R -= alpha * KP
+        Zp = apply_pinv(R)
+        rz_new = float(np.sum(R * Zp))
+        P = Zp + (rz_new / rz) * P
+        rz = rz_new
+    return X
+
+
+def mm_v_update(
+    problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, linear_solver: str = "auto"
+) -> np.ndarray:
+    """One majorise–minimise V-step (U fixed): the dc × dc system of docs/mathematics.md §5.
+
+    ``linear_solver``: "dense" (Cholesky of the assembled system), "pcg" (see
+    :func:`_v_step_pcg`) or "auto" (dense up to :data:`DENSE_MAX_UNKNOWNS` unknowns).
+    """
+    data = problem.data
+    d, c, _ = problem.shape
+    w, w_hat = _v_step_weights(problem, V, U, eps)
+    UUt = U @ U.T
+    rhs = data.xtz + data.xty @ U.T
+    if linear_solver not in ("auto", "dense", "pcg"):
+        raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
+    if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
+        V_new = _v_step_pcg(data.gram, UUt, w, w_hat, rhs, V)
+        if V_new is not None:
+            return V_new
+    return _v_step_dense(data.gram, UUt, w, w_hat, rhs)
 
 
 def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> np.ndarray:
@@ -74,6 +158,7 @@ def solve(
     max_iter: int = 500,
     time_limit: float | None = None,
     eps: float = 1e-8,
+    linear_solver: str = "auto",
     keep_iterates: bool = False,
     callback: Callable | None = None,
 ) -> SolverResult:
@@ -85,12 +170,20 @@ def solve(
     V0, U0 : optional start; default Algorithm 1 steps 1–2 (least squares).
     tol, max_iter, time_limit : stopping rule (see :func:`convexterrain.solvers.result.iterate`).
     eps : smoothing ε of the block weights (reported in ``guards``).
+    linear_solver : how the V-step system is solved, see :func:`mm_v_update`.
     """
+    if linear_solver not in ("auto", "dense", "pcg"):
+        raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
     V, U = resolve_start(problem, V0, U0)
 
     def step(V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        V_new = mm_v_update(problem, V, U, eps)
+        V_new = mm_v_update(problem, V, U, eps, linear_solver)
         return V_new, mm_u_update(problem, V_new, U, eps)
+
+    d, c, _ = problem.shape
+    guards = {"eps": eps, "linear_solver": linear_solver}
+    if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
+        guards.update(pcg_rtol=PCG_RTOL, pcg_max_iter=PCG_MAX_ITER)
 
     return iterate(
         problem,
@@ -101,7 +194,7 @@ def solve(
         tol=tol,
         max_iter=max_iter,
         time_limit=time_limit,
-        guards={"eps": eps},
+        guards=guards,
         keep_iterates=keep_iterates,
         callback=callback,
     )

@@ -24,10 +24,11 @@ def _problem(seed, lam1, lam2, n=80, sizes=(3, 4, 2, 3), c=3, r=2, centre=True):
     lam1=st.sampled_from([0.0, 0.1, 1.0, 10.0, 100.0]),
     lam2=st.sampled_from([0.0, 0.1, 1.0, 10.0, 100.0]),
     centre=st.booleans(),
+    linear_solver=st.sampled_from(["dense", "pcg"]),
 )
-def test_mm_never_increases_f(seed, lam1, lam2, centre):
+def test_mm_never_increases_f(seed, lam1, lam2, centre, linear_solver):
     p = _problem(seed, lam1, lam2, centre=centre)
-    res = solve(p, "mm", max_iter=60, tol=0.0)
+    res = solve(p, "mm", max_iter=60, tol=0.0, linear_solver=linear_solver)
     h = np.asarray(res.history)
     # Rounding, plus the smoothing bound ε (λ1 c m + λ2 m) of the module docstring.
     slack = 1e-12 * np.abs(h[:-1]) + res.guards["eps"] * (lam1 * 3 * 4 + lam2 * 4)
@@ -46,7 +47,8 @@ def test_result_records_everything():
     p = _problem(0, 0.1, 0.1)
     res = solve(p, "mm", max_iter=7, tol=0.0, keep_iterates=True)
     assert res.n_iter == 7 and len(res.history) == 8 and len(res.times) == 7 and len(res.iterates) == 7
-    assert res.status == "max_iter" and not res.converged and res.guards == {"eps": 1e-8}
+    assert res.status == "max_iter" and not res.converged
+    assert res.guards == {"eps": 1e-8, "linear_solver": "auto"}
     assert res.objective == res.history[-1] == pytest.approx(p.objective(res.V, res.U))
     V0, U0 = least_squares_init(p)
     assert res.history[0] == pytest.approx(p.objective(V0, U0))
@@ -119,3 +121,24 @@ def test_bad_options(bad, match):
 def test_bad_start_named():
     with pytest.raises(ct.DataError, match="V must have shape"):
         solve(_problem(0, 0.1, 0.1), "mm", V0=np.zeros((2, 2)), U0=np.zeros((3, 2)))
+
+
+@pytest.mark.parametrize("lams", [(0.0, 0.0), (0.1, 0.1), (10.0, 10.0), (100.0, 0.0), (0.0, 100.0)])
+@pytest.mark.parametrize("centre", [False, True])
+def test_mm_pcg_v_step_solves_the_same_system_as_dense(lams, centre):
+    from convexterrain.solvers.mm import mm_v_update
+
+    p = _problem(4, *lams, n=150, sizes=(5, 7, 3, 6), c=4, r=2, centre=centre)
+    start = solve(p, "mm", max_iter=3, tol=0.0)
+    Vd = mm_v_update(p, start.V, start.U, 1e-8, "dense")
+    Vp = mm_v_update(p, start.V, start.U, 1e-8, "pcg")
+    assert np.linalg.norm(Vp - Vd) <= 1e-6 * np.linalg.norm(Vd)
+    assert p.objective(Vp, start.U) == pytest.approx(p.objective(Vd, start.U), rel=1e-10)
+
+
+def test_mm_guards_report_pcg_and_bad_linear_solver():
+    p = _problem(0, 0.1, 0.1)
+    res = solve(p, "mm", max_iter=2, linear_solver="pcg")
+    assert res.guards["linear_solver"] == "pcg" and res.guards["pcg_rtol"] > 0
+    with pytest.raises(ValueError, match="linear_solver"):
+        solve(p, "mm", linear_solver="lu")
