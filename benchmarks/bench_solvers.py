@@ -3,9 +3,10 @@
 n = 4000 samples, 10 modalities of 50 features (d = 500, 4 informative), c = 5 terrain
 classes, r = 2 controls, centred as the estimator centres (fit_intercept=True), the full
 TRAL variant λ1 = λ2 = 0.1. Prints, per solver: final F of Eq. (4), iterations, status,
-wall time, how many iterations increased F, and wall time relative to ``mm``.
+wall time, how many iterations increased F, and wall time relative to the first ``mm`` entry.
 
     python benchmarks/bench_solvers.py [--n 4000] [--width 50] [--time-limit 600]
+    python benchmarks/bench_solvers.py --solvers mm:dense,mm:pcg --max-iter 100   # the V-step solves
 """
 
 from __future__ import annotations
@@ -31,7 +32,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--max-iter", type=int, default=500)
     ap.add_argument("--time-limit", type=float, default=600.0, help="per solver, seconds")
-    ap.add_argument("--solvers", default="paper,mm,alternating")
+    ap.add_argument(
+        "--solvers",
+        default="paper,mm,alternating",
+        help="comma-separated; mm:dense / mm:pcg pick the mm V-step's linear solver (default auto)",
+    )
     ap.add_argument("--json", help="also write the rows to this JSON file")
     args = ap.parse_args()
 
@@ -44,8 +49,10 @@ def main() -> None:
     print(f"{ds!r}\ncompression (thin QR) {time.perf_counter() - t0:.3f} s; lam1 = {args.lam1}, lam2 = {args.lam2}\n")
     rows, out = [], []
     for name in args.solvers.split(","):
+        solver, _, linear = name.partition(":")
+        opts = {"linear_solver": linear} if linear else {}
         t0 = time.perf_counter()
-        res = solve(problem, name, max_iter=args.max_iter, time_limit=args.time_limit)
+        res = solve(problem, solver, max_iter=args.max_iter, time_limit=args.time_limit, **opts)
         wall = time.perf_counter() - t0
         inc = res.increases()
         rec = {
@@ -61,11 +68,11 @@ def main() -> None:
             "norm_U": float(np.linalg.norm(res.U)),
         }
         out.append(rec)
-    ref = next((r for r in out if r["solver"] == "mm"), out[0])
+    ref = next((r for r in out if r["solver"].startswith("mm")), out[0])
     for r in out:
         rows.append([r["solver"], r["objective"], r["n_iter"], r["status"], r["wall_s"], r["wall_s"] / ref["wall_s"],
                      r["median_iter_s"], r["increases"], r["largest_increase"]])
-    print(format_table(["solver", "final F", "iters", "status", "wall [s]", "wall / mm", "median iter [s]",
+    print(format_table(["solver", "final F", "iters", "status", "wall [s]", "wall / first mm", "median iter [s]",
                         "F increases", "largest increase"], rows))
     print(f"\ninitial F (least-squares start, Algorithm 1 steps 1-2) = {out[0]['initial']:.10g}")
     if args.json:
