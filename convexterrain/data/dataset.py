@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .._io import atomic_write
 from .._validation import as_float_matrix, check_modality_sizes, check_rows
 from ..errors import DataError
 
@@ -172,7 +172,6 @@ class TerrainDataset:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {
             "format": np.array(_FORMAT),
             "X": self.X,
@@ -185,19 +184,7 @@ class TerrainDataset:
             "control_names": np.array(self.control_names, dtype=str),
             "meta": np.array(json.dumps(self.meta, sort_keys=True)),
         }
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-            # mkstemp creates the file 0600; give it the permissions a plain open() would.
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays), binary=True)
 
 
 def load_dataset(path: str | os.PathLike) -> TerrainDataset:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..tral.groups import group_sq_norms
+
 # Relative pivot size below which a Cholesky factor is treated as singular. A singular
 # PSD matrix often factors without error in floating point, with a tiny pivot, and the
 # solve then returns a huge meaningless vector; the pseudo-inverse solve below is the
@@ -39,3 +41,14 @@ def smoothed_inverse_weights(sq_norms: np.ndarray, eps: float) -> np.ndarray:
     smoothed norm ``sqrt(‖a‖² + ε²)``, which exceeds ``‖a‖`` by at most ε per block.
     """
     return 0.5 / np.sqrt(sq_norms + eps * eps)
+
+
+def r_weights(V: np.ndarray, modality_sizes: tuple[int, ...], eps: float) -> np.ndarray:
+    """Diagonals of D_1..D_c as a (d, c) array: row g_j of column i is 1/(2‖v_i^j‖) smoothed."""
+    return np.repeat(smoothed_inverse_weights(group_sq_norms(V, modality_sizes), eps), modality_sizes, axis=0)
+
+
+def a_weights(V: np.ndarray, U: np.ndarray, modality_sizes: tuple[int, ...], eps: float) -> np.ndarray:
+    """Diagonal of D̂ as a (d,) vector: rows g_j are 1/(2‖V^jU‖_F) smoothed."""
+    sq = group_sq_norms(V @ U, modality_sizes).sum(axis=1)
+    return np.repeat(smoothed_inverse_weights(sq, eps), modality_sizes)

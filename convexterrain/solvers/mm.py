@@ -25,10 +25,9 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg
 
-from ..tral.groups import group_sq_norms
 from ..tral.problem import TRALProblem
 from .init import resolve_start
-from .linalg import smoothed_inverse_weights, solve_psd
+from .linalg import a_weights, r_weights, solve_psd
 from .result import SolverResult, iterate
 
 # Above this many unknowns (d·c) the V-step uses preconditioned conjugate gradients instead
@@ -45,10 +44,10 @@ def _v_step_weights(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: flo
     d, c, _ = problem.shape
     w = np.zeros((d, c))
     if problem.lam1 > 0:
-        w = problem.lam1 * np.repeat(smoothed_inverse_weights(group_sq_norms(V, sizes), eps), sizes, axis=0)
+        w = problem.lam1 * r_weights(V, sizes, eps)
     w_hat = np.zeros(d)
     if problem.lam2 > 0:
-        w_hat = problem.lam2 * np.repeat(smoothed_inverse_weights(group_sq_norms(V @ U, sizes).sum(axis=1), eps), sizes)
+        w_hat = problem.lam2 * a_weights(V, U, sizes, eps)
     return w, w_hat
 
 
@@ -144,8 +143,7 @@ def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) 
     data, sizes = problem.data, problem.modality_sizes
     K = V.T @ data.gram @ V
     if problem.lam2 > 0:
-        d_hat = np.repeat(smoothed_inverse_weights(group_sq_norms(V @ U, sizes).sum(axis=1), eps), sizes)
-        K = K + problem.lam2 * (V.T * d_hat) @ V
+        K = K + problem.lam2 * (V.T * a_weights(V, U, sizes, eps)) @ V
     return solve_psd(K, V.T @ data.xty)
 
 

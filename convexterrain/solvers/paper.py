@@ -11,10 +11,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..tral.groups import group_sq_norms
 from ..tral.problem import TRALProblem
 from .init import resolve_start
-from .linalg import smoothed_inverse_weights, solve_psd
+from .linalg import a_weights, r_weights, solve_psd
 from .result import SolverResult, iterate
 
 
@@ -28,9 +27,9 @@ def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: floa
     # correspond to Eq. (2) at all.
     # READING (zero blocks): 1/(2‖·‖) is infinite at a zero block; the same smoothing
     # sqrt(‖·‖² + ε²) as the `mm` solver is used, reported in `guards`.
-    d_v = np.repeat(smoothed_inverse_weights(group_sq_norms(V, sizes), eps), sizes, axis=0)  # (d, c)
+    d_v = r_weights(V, sizes, eps)  # (d, c)
     # Step 5: D̂ = blockdiag_j(I_{d_j} / (2‖V^j(t) U(t)‖_F)).
-    d_hat = np.repeat(smoothed_inverse_weights(group_sq_norms(V @ U, sizes).sum(axis=1), eps), sizes)  # (d,)
+    d_hat = a_weights(V, U, sizes, eps)  # (d,)
     V_new = np.empty_like(V)
     for i in range(V.shape[1]):
         # Step 7 / Eq. (8) as printed: the behaviour loss ‖XVU − Y‖² and the A-norm's

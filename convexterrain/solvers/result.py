@@ -48,11 +48,16 @@ class SolverResult:
 
     def increases(self, rtol: float = 1e-10) -> list[int]:
         """Iterations t (1-based) where F(t) > F(t−1) by more than ``rtol`` relative."""
-        h = np.asarray(self.history)
-        if h.size < 2:
-            return []
-        up = h[1:] - h[:-1] > rtol * np.maximum(1.0, np.abs(h[:-1]))
-        return [int(t) + 1 for t in np.flatnonzero(up)]
+        return [int(t) + 1 for t in np.flatnonzero(relative_steps(self.history) > rtol)]
+
+
+def relative_steps(history: object) -> np.ndarray:
+    """``(F_t − F_{t−1}) / max(1, |F_{t−1}|)`` for t = 1..T: the one definition of an
+    objective increase (positive entries) shared by the solvers and the verification suite."""
+    h = np.asarray(history, dtype=float).ravel()
+    if h.size < 2:
+        return np.zeros(0)
+    return (h[1:] - h[:-1]) / np.maximum(1.0, np.abs(h[:-1]))
 
 
 Step = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]

@@ -6,6 +6,7 @@ compressed least-squares data and return the exact minimiser.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -27,10 +28,15 @@ def _problem(X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam
     return TRALProblem.from_arrays(X, Y, Z, modality_sizes, lam1, lam2)
 
 
-def _mm_fixed_point(update, x0: np.ndarray, value, tol: float, max_iter: int) -> np.ndarray:
+def _mm_fixed_point(
+    update, x0: np.ndarray, value, tol: float, max_iter: int, time_limit: float | None = None
+) -> np.ndarray:
     """Iterate an MM update of one block to a relative value change ≤ ``tol``."""
     x, f = x0, value(x0)
+    t0 = time.perf_counter()
     for _ in range(max_iter):
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            raise SolverError(f"mm stopped by its time limit of {time_limit:g} s", solver="mm", status="time_limit")
         x_new = update(x)
         f_new = value(x_new)
         done = abs(f - f_new) <= tol * max(1.0, abs(f))
@@ -38,6 +44,26 @@ def _mm_fixed_point(update, x0: np.ndarray, value, tol: float, max_iter: int) ->
         if done:
             return x
     raise SolverError(f"mm did not reach tol={tol:g} in {max_iter} iterations", solver="mm", status="max_iter")
+
+
+def mm_v_step(
+    problem: TRALProblem,
+    U: np.ndarray,
+    *,
+    tol: float = 1e-13,
+    max_iter: int = 20_000,
+    eps: float = 1e-10,
+    time_limit: float | None = None,
+) -> np.ndarray:
+    """argmin_V F(V, U) on a prepared problem by the MM V-update iterated to ``tol``.
+
+    Starts from the least-squares V of Eq. (1). Raises ``SolverError`` (status
+    ``max_iter`` or ``time_limit``) when it stops before ``tol``.
+    """
+    V0 = np.linalg.lstsq(problem.data.A, problem.data.Bz, rcond=1e-10)[0]
+    return _mm_fixed_point(
+        lambda V: mm_v_update(problem, V, U, eps), V0, lambda V: problem.objective(V, U), tol, max_iter, time_limit
+    )
 
 
 def solve_v_step(
@@ -69,10 +95,7 @@ def solve_v_step(
     d, c, r = prob.shape
     _, U = check_vu(np.zeros((d, c)), U, d, c, r)
     if name == "mm":
-        V0 = np.linalg.lstsq(prob.data.A, prob.data.Bz, rcond=1e-10)[0]
-        return _mm_fixed_point(
-            lambda V: mm_v_update(prob, V, U, eps), V0, lambda V: prob.objective(V, U), tol, max_iter
-        )
+        return mm_v_step(prob, U, tol=tol, max_iter=max_iter, eps=eps)
     step = v_step_problem(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U)
     return solve_conic(step, name, **options)
 
@@ -133,10 +156,6 @@ def representation_learning(
     # With Y = 0 and U = 0 the V-step objective is exactly Eq. (3).
     prob = _problem(X, np.zeros((X.shape[0], 1)), Z, check_modality_sizes(modality_sizes, X.shape[1]), lam1, 0.0)
     if name == "mm":
-        U0 = np.zeros((prob.shape[1], 1))
-        V0 = np.linalg.lstsq(prob.data.A, prob.data.Bz, rcond=1e-10)[0]
-        return _mm_fixed_point(
-            lambda V: mm_v_update(prob, V, U0, eps), V0, lambda V: prob.objective(V, U0), tol, max_iter
-        )
+        return mm_v_step(prob, np.zeros((prob.shape[1], 1)), tol=tol, max_iter=max_iter, eps=eps)
     step = representation_problem(prob.data, prob.modality_sizes, prob.lam1)
     return solve_conic(step, name, **options)

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import as_float_matrix
 from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.objective import objective_terms
@@ -358,7 +359,7 @@ def certify_u_step(
     ``objective`` is that U-step objective; F(V, U) differs from it by the constant
     ‖XV − Z‖² + λ1 ‖V‖_R, so ``bound`` also bounds F(V, U) − min_U' F(V, U').
     """
-    Vm = as_float_matrix_2d(V, "V")
+    Vm = as_float_matrix(V, "V", allow_1d=True)
     data = least_squares_data(X, Y, None, c=Vm.shape[1])
     sizes, _, l2 = sizes_and_lambdas(modality_sizes, data.d, 0.0, lam2)
     Vm = as_block(Vm, "V", (data.d, Vm.shape[1]))
@@ -378,9 +379,3 @@ def certify_representation(
     sizes, l1, _ = sizes_and_lambdas(modality_sizes, data.d, lam1, 0.0)
     Vm = as_block(V, "V", (data.d, data.c))
     return VStepCertifier(data, sizes, l1, 0.0).certify(Vm, np.zeros((data.c, 1)), rtol, step="representation")
-
-
-def as_float_matrix_2d(a: object, name: str) -> np.ndarray:
-    from .._validation import as_float_matrix
-
-    return as_float_matrix(a, name, allow_1d=True)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from .._validation import as_one_hot
+from .._validation import as_float_matrix, as_one_hot
 from ..solvers.init import least_squares_init
 from ..tral.problem import TRALProblem
 from .reports import Report, fmt
@@ -119,7 +119,8 @@ def _segment_witness(problem: TRALProblem, V, U, dV, dU) -> dict:
 
 def convexity_probe(
     X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam1: float, lam2: float,
-    *, points: Sequence[tuple[str, np.ndarray, np.ndarray]] | None = None, seed: int = 0,
+    *, points: Sequence[tuple[str, np.ndarray, np.ndarray]] | None = None,
+    extra_points: Sequence[tuple[str, np.ndarray, np.ndarray]] = (), seed: int = 0,
 ) -> ConvexityReport:
     """Look for evidence that F(V, U) of Eq. (4) is not jointly convex on this data.
 
@@ -127,7 +128,8 @@ def convexity_probe(
     ----------
     X, Y, Z, modality_sizes, lam1, lam2 : the problem (Z one-hot or labels; Y may be 1-D).
     points : (label, V, U) probe points; default the origin and Algorithm 1's start
-        (least squares, steps 1–2). Pass solver solutions to probe them too.
+        (least squares, steps 1–2).
+    extra_points : probed after ``points`` (e.g. solver solutions beside the defaults).
     seed : start vector of the Lanczos iteration for large problems.
 
     Returns
@@ -135,13 +137,13 @@ def convexity_probe(
     ConvexityReport
         ``violated`` with a segment witness (exact F values) and the eigenvalue.
     """
-    Xm = np.asarray(X, dtype=float)
-    problem = TRALProblem.from_arrays(X, Y, as_one_hot(Z, Xm.shape[0]) if Xm.ndim == 2 else Z,
-                                      modality_sizes, lam1, lam2)
+    Xm = as_float_matrix(X, "X")
+    problem = TRALProblem.from_arrays(Xm, Y, as_one_hot(Z, Xm.shape[0]), modality_sizes, lam1, lam2)
     d, c, r = problem.shape
     if points is None:
         V0, U0 = least_squares_init(problem)
         points = [("origin", np.zeros((d, c)), np.zeros((c, r))), ("least-squares start", V0, U0)]
+    points = [*points, *extra_points]
     probes, best = [], None
     for label, V, U in points:
         V = np.asarray(V, dtype=float)

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import SolverError
 from ..solvers import solve
 from ..solvers.conic_solve import solve_conic
-from ..solvers.mm import mm_v_update
+from ..solvers.steps import mm_v_step
 from ..tral.conic import v_step_problem
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL, VStepCertifier
@@ -42,17 +42,23 @@ def parse_solver(spec: str) -> tuple[str, dict]:
     return spec, {}
 
 
+_OSQP_NOT_APPLICABLE = "OSQP solves quadratic programs only; with lam > 0 the TRAL steps are cone programs"
+
+
+def _osqp_applies(problem: TRALProblem) -> bool:
+    # The V-step is a QP only when λ1 = λ2 = 0, the U-step when λ2 = 0 (docs/mathematics.md §6).
+    return problem.lam1 == 0 and problem.lam2 == 0
+
+
 def run_solver(problem: TRALProblem, spec: str, **options: object) -> tuple[str, object]:
     """Run one solver; return (status, SolverResult or message). Never raises for solver trouble."""
     base, opts = parse_solver(spec)
+    if opts.get("conic_solver") == "osqp" and not _osqp_applies(problem):
+        return "not applicable", _OSQP_NOT_APPLICABLE
     try:
         return "ok", solve(problem, base, **{**opts, **options})
     except NotImplementedError as exc:
         return "not available", str(exc)
-    except ValueError as exc:
-        if "OSQP" in str(exc) or "quadratic program" in str(exc):
-            return "not applicable", str(exc)
-        raise
     except SolverError as exc:
         return "solver error", str(exc)
 
@@ -87,16 +93,16 @@ def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequenc
     cert = certifier or VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
     out = []
     for name in step_solvers:
+        if name == "osqp" and not _osqp_applies(problem):
+            out.append({"solver": name, "status": "not applicable", "message": _OSQP_NOT_APPLICABLE})
+            continue
         t0 = time.perf_counter()
         try:
             if name == "mm":
-                V = _mm_v_step(problem, U, time_limit=mm_time_limit)
+                V = mm_v_step(problem, U, time_limit=mm_time_limit)
             else:
                 step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2, U)
                 V = solve_conic(step, name)
-        except ValueError as exc:
-            out.append({"solver": name, "status": "not applicable", "message": str(exc)})
-            continue
         except SolverError as exc:
             status = "time limit" if exc.status == "time_limit" else "solver error"
             out.append({"solver": name, "status": status, "message": str(exc), "seconds": time.perf_counter() - t0})
@@ -108,23 +114,21 @@ def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequenc
     return out
 
 
-def _mm_v_step(problem: TRALProblem, U: np.ndarray, tol: float = 1e-13, max_iter: int = 20_000,
-               eps: float = 1e-10, time_limit: float | None = None) -> np.ndarray:
-    # The same iteration as convexterrain.solvers.solve_v_step(solver="mm"), on the
-    # already-compressed problem and with a wall-time cap.
-    V = np.linalg.lstsq(problem.data.A, problem.data.Bz, rcond=None)[0]
-    f = problem.objective(V, U)
-    t0 = time.perf_counter()
-    for _ in range(max_iter):
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            raise SolverError(f"mm V-step stopped by its time limit of {time_limit:g} s", solver="mm",
-                              status="time_limit")
-        V = mm_v_update(problem, V, U, eps)
-        f_new = problem.objective(V, U)
-        if abs(f - f_new) <= tol * max(1.0, abs(f)):
-            return V
-        f = f_new
-    raise SolverError(f"mm V-step did not reach tol={tol:g}", solver="mm", status="max_iter")
+def step_agreement(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[bool, float]:
+    """Whether the solved V-steps of :func:`crosscheck_v_step` agree, each certified.
+
+    Every value minus its bound is a lower bound on the step minimum; each value must lie
+    within its own bound (plus the tolerance) of the largest of those lower bounds.
+    Returns (ok, that largest lower bound); ok is false when no step solver succeeded.
+    """
+    solved = [s for s in steps if s["status"] == "ok"]
+    if not solved:
+        return False, float("nan")
+    vals = np.array([s["objective"] for s in solved])
+    bnds = np.array([s["bound"] for s in solved])
+    lo = float(np.max(vals - bnds))
+    agree = bool(np.all(vals - lo <= bnds + rtol * max(1.0, float(np.abs(vals).max()))))
+    return agree and all(s["certified"] for s in solved), lo
 
 
 def crosscheck_solvers(
@@ -184,18 +188,11 @@ def crosscheck_solvers(
         if progress:
             progress(f"crosscheck: V-step at the U of {best_name} with {', '.join(step_solvers)}")
         steps = crosscheck_v_step(problem, done[best_name].U, step_solvers, rtol, cert)
+    ok, lo = step_agreement(steps, rtol)
     solved = [s for s in steps if s["status"] == "ok"]
-    agree = True
-    if solved:
-        vals = np.array([s["objective"] for s in solved])
-        bnds = np.array([s["bound"] for s in solved])
-        lo = float(np.max(vals - bnds))  # every value minus its bound is a lower bound on the step minimum
-        agree = bool(np.all(vals - lo <= bnds + rtol * max(1.0, float(np.abs(vals).max()))))
-        for s in solved:
-            s["value_minus_best_lower_bound"] = float(s["objective"] - lo)
-            Vref = solved[0]["V"]
-            s["V_distance_to_first"] = _rel(s["V"], Vref)
-    ok = bool(solved) and all(s["certified"] for s in solved) and agree
+    for s in solved:
+        s["value_minus_best_lower_bound"] = float(s["objective"] - lo)
+        s["V_distance_to_first"] = _rel(s["V"], solved[0]["V"])
     for s in steps:
         s.pop("V", None)
     full = ", ".join(f"{r['solver']}: {fmt(r['objective'])}" if r["status"] == "ok" else f"{r['solver']}: {r['status']}"

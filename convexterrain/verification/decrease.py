@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..solvers.result import relative_steps
 from .reports import Report, fmt
 
 DEFAULT_RTOL = 1e-9
@@ -70,8 +71,7 @@ def objective_decrease(history: object, rtol: float = DEFAULT_RTOL, label: str =
                               summary=f"{label}: F is not finite at iteration {bad}", figures={"non_finite_at": bad},
                               n_iter=max(h.size - 1, 0), rtol=rtol)
     steps = np.diff(h)
-    denom = np.maximum(1.0, np.abs(h[:-1])) if h.size > 1 else np.zeros(0)
-    rel = steps / denom if h.size > 1 else np.zeros(0)
+    rel = relative_steps(h)
     ups = np.flatnonzero(rel > rtol)
     increases = [
         {"iteration": int(t) + 1, "before": float(h[t]), "after": float(h[t + 1]),

@@ -115,11 +115,11 @@ def kkt_v_step_from(
     N = cert.neg_gradient(V, U)
     scale_v = max(float(np.abs(V).max(initial=0.0)), cert.v_scale)
     block_max = max(float(np.max(np.linalg.norm(V[g], axis=0))) for g in modality_slices(sizes))
-    dual = v_step_dual(N, V, U, sizes, lam1, lam2, variant="direction", threshold=zero_tol * max(block_max, scale_v))
+    thr = zero_tol * max(block_max, scale_v)
+    dual = v_step_dual(N, V, U, sizes, lam1, lam2, variant="direction", threshold=thr)
     g = dual.S - N
     grad0 = 2.0 * float(np.linalg.norm(cert.data.xtz + cert.data.xty @ U.T))
     M_inv = np.linalg.inv(np.eye(U.shape[0]) + U @ U.T)
-    thr = zero_tol * max(block_max, scale_v)
     if V.size <= MAX_DENSE:
         Delta = _active_set_newton(cert, V, U, g, thr)
     else:

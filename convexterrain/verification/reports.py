@@ -11,11 +11,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .._io import atomic_write
 
 
 def jsonable(obj: object) -> object:
@@ -87,36 +88,15 @@ def fmt(x: float, digits: int = 3) -> str:
 
 
 def write_json_atomic(path: str | os.PathLike, payload: object) -> Path:
-    """Write ``payload`` as JSON to ``path`` via a temporary file and ``os.replace``.
+    """Write ``payload`` as JSON to ``path`` atomically (a reader never sees half a report)."""
 
-    A reader never sees a half-written report: the rename is atomic on POSIX.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix or ".json")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(jsonable(payload), fh, indent=2, sort_keys=False)
-            fh.write("\n")
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; a report is meant to be read by others
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    def write(fh) -> None:
+        json.dump(jsonable(payload), fh, indent=2, sort_keys=False)
+        fh.write("\n")
+
+    return atomic_write(path, write, binary=False)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (temporary file in the same directory, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``text`` to ``path`` atomically."""
+    return atomic_write(path, lambda fh: fh.write(text), binary=False)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._io import atomic_write
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL
 from .crosscheck import run_solver
@@ -62,7 +63,7 @@ def convergence_study(
         if progress:
             progress(f"study {label}: reference mm run (tol {reference_tol:g})")
         status, ref = run_solver(problem, "mm", tol=reference_tol, max_iter=reference_max_iter, time_limit=time_limit)
-        finals = {k: v for k, v in results.items()}
+        finals = dict(results)
         if status == "ok":
             finals["reference (mm, tight)"] = ref
         best = min(finals, key=lambda k: finals[k].objective)
@@ -131,7 +132,7 @@ def plot_from_csv(csv_path: str | Path, png_path: str | Path) -> Path:
             gap = np.maximum(np.array([r["gap"] for r in srow]), floor)
             up = np.array([r["increase"] for r in srow], dtype=bool)
             for ax, x in ((axes[0, col], it), (axes[1, col], np.maximum(tm, 1e-6))):
-                (line,) = ax.plot(x, gap, marker=".", ms=3, lw=1.2, label=solver)
+                ax.plot(x, gap, marker=".", ms=3, lw=1.2, label=solver)
                 if up.any():
                     ax.plot(x[up], gap[up], "x", color="red", ms=7, mew=1.8,
                             label=f"{solver}: F increased ({int(up.sum())}x)")
@@ -146,10 +147,7 @@ def plot_from_csv(csv_path: str | Path, png_path: str | Path) -> Path:
             ax.legend(fontsize=7)
     fig.suptitle("TRAL convergence: objective gap to the best certified partial optimum", fontsize=11)
     fig.tight_layout()
-    png_path = Path(png_path)
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = png_path.with_name(f".tmp-{png_path.name}")
-    fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    tmp.replace(png_path)
-    return png_path
+    try:
+        return atomic_write(png_path, lambda fh: fig.savefig(fh, dpi=120, format="png"), binary=True)
+    finally:
+        plt.close(fig)

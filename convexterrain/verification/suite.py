@@ -14,14 +14,12 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .._validation import as_float_matrix, as_one_hot
 from ..solvers.steps import representation_learning
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
 from .convexity import DENSE_LIMIT, convexity_probe
-from .crosscheck import crosscheck_v_step, run_solver
+from .crosscheck import crosscheck_v_step, run_solver, step_agreement
 from .decrease import MONOTONE_CLAIMED, SOLVER_RTOL, family, objective_decrease
 from .kkt import kkt_v_step_from
 from .partial import certify_partial_problem
@@ -165,14 +163,13 @@ def run_suite(
         else:
             verdict, role = ("PASS" if part.ok else "FAIL"), "check"
         rows.append(SuiteRow(f"partial_optimum[{spec}]", role, verdict, figs, part))
-    done = {k: v for k, v in results.items()}
-    if done:
-        best = min(done, key=lambda k: done[k].objective)
-        bres = done[best]
-        spread = ", ".join(f"{k} {fmt(v.objective - bres.objective)}" for k, v in done.items())
-        rows.append(SuiteRow("agreement[full problem]", "finding", "PASS" if all(
-            v.objective - bres.objective <= rtol * max(1.0, abs(bres.objective)) for v in done.values()) else "FINDING",
-            f"best F = {fmt(bres.objective)} ({best}); F - best: {spread}", None))
+    if results:
+        best = min(results, key=lambda k: results[k].objective)
+        bres = results[best]
+        spread = ", ".join(f"{k} {fmt(v.objective - bres.objective)}" for k, v in results.items())
+        same = all(v.objective - bres.objective <= rtol * max(1.0, abs(bres.objective)) for v in results.values())
+        rows.append(SuiteRow("agreement[full problem]", "finding", "PASS" if same else "FINDING",
+                             f"best F = {fmt(bres.objective)} ({best}); F - best: {spread}", None))
         say(f"KKT residuals per modality at the final point of {best}")
         kkt = kkt_v_step_from(cert, bres.V, bres.U, names)
         worst = max(kkt.modalities, key=lambda m: m["relative_displacement"])
@@ -188,14 +185,7 @@ def run_suite(
                 ["osqp"] if problem.lam1 == 0 and problem.lam2 == 0 else [])
         say(f"V-step cross-check at the U of {best}: {', '.join(step_solvers)}")
         steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, mm_time_limit=max(2.0, time_budget / 4))
-        solved = [s for s in steps if s["status"] == "ok"]
-        vals = np.array([s["objective"] for s in solved])
-        bnds = np.array([s["bound"] for s in solved])
-        lo = float(np.max(vals - bnds)) if solved else float("nan")
-        # Every value minus its bound is a lower bound on the step minimum; each value must lie
-        # within its own bound (plus the tolerance) of the largest of those lower bounds.
-        agree = bool(solved) and bool(np.all(vals - lo <= bnds + rtol * max(1.0, float(np.abs(vals).max()))))
-        step_ok = agree and all(s["certified"] for s in solved)
+        step_ok, _ = step_agreement(steps, rtol)
         step_figs = "; ".join(
             f"{s['solver']} {s['objective']:.10g} (bound {fmt(s['bound'])}, {s['seconds']:.2f} s)"
             if s["status"] == "ok" else f"{s['solver']} {s['status']}"
@@ -216,12 +206,8 @@ def run_suite(
     # there the interesting number is an exact (usually positive) eigenvalue, and a loose
     # Lanczos estimate of a positive one would mean nothing.
     small = d * c + c * r <= DENSE_LIMIT
-    pts = [(f"final point of {k}", v.V, v.U) for k, v in done.items() if family(k) != "paper"][:1] if small else []
-    conv = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, points=None)
-    if pts:
-        extra = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, points=pts)
-        conv.probes.extend(extra.probes)
-        conv.figures["probes"] = conv.probes
+    pts = [(f"final point of {k}", v.V, v.U) for k, v in results.items() if family(k) != "paper"][:1] if small else []
+    conv = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, extra_points=pts)
     probes = "; ".join(f"{p['point']}: eig {fmt(p['eigenvalue'])}" for p in conv.probes)
     figs = (f"midpoint violation {fmt(conv.witness.get('violation', float('nan')))} at {conv.point} (t = "
             f"{fmt(conv.witness.get('t', float('nan')))}); {probes}") if conv.violated else f"none found; {probes}"
