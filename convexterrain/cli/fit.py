@@ -1,39 +1,38 @@
-"""``convexterrain`` command line: thin wrappers that parse, call the library, and print."""
+"""``convexterrain demo`` and ``convexterrain fit``: fit TRAL with several solvers and compare."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import DataError, SolverError
+from ..errors import DataError
 
 _DEMO = {"n": 1000, "modality_sizes": (12,) * 10, "n_classes": 5, "n_controls": 2, "n_informative": 4}
 
 
 def _demo_dataset(seed: int):
-    from .data.synthetic import make_tral_instance
+    from ..data.synthetic import make_tral_instance
 
     return make_tral_instance(seed=seed, **_DEMO)
 
 
 def _load(args: argparse.Namespace):
-    from .data import load_dataset
+    from ..data import load_dataset
 
     if args.sim:
         if args.data:
             raise DataError("give either --data or --sim, not both")
-        from .repro import default_dataset
+        from ..repro import default_dataset
 
         return default_dataset(progress=not args.json)
     return _demo_dataset(args.seed) if args.data is None else load_dataset(args.data)
 
 
 def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: int) -> dict:
-    from .estimators import TRAL
+    from ..estimators import TRAL
 
     fits = {}
     for name in solvers:
@@ -60,15 +59,15 @@ def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: 
 
 
 def _terms(est, ds) -> dict:
-    from .tral.objective import objective_terms
-    from .tral.stats import LeastSquaresData
+    from ..tral.objective import objective_terms
+    from ..tral.stats import LeastSquaresData
 
     data = LeastSquaresData.raw(ds.X - est.x_mean_, ds.Y - est.y_mean_, ds.Z - est.z_mean_)
     return objective_terms(est.V_, est.U_, data, est.modality_sizes_, est.lam1, est.lam2).as_dict()
 
 
 def _print_fit_report(rep: dict) -> None:
-    from .report import format_table
+    from ..report import format_table
 
     print(rep["dataset"])
     print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (centred data; docs/mathematics.md §2)\n")
@@ -105,49 +104,19 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    from . import repro
-
-    ds = repro.simulate_dataset(
-        runs_per_terrain=args.runs,
-        seed=args.seed,
-        width=args.width,
-        height=args.height,
-        n_instances=args.instances,
-        progress=not args.quiet,
-        n_jobs=repro.default_jobs() if args.jobs is None else args.jobs,
-    )
-    path = ds.save(args.out)
-    print(f"wrote {path}: {ds!r}")
-    return 0
+def data_args(p: argparse.ArgumentParser) -> None:
+    """The dataset and λ options shared by ``demo``, ``fit`` and ``verify``."""
+    p.add_argument("--data", help="a TerrainDataset .npz (default: a generated instance)")
+    p.add_argument("--sim", action="store_true",
+                   help="the default simulated dataset (5 terrains x 20 runs, 4000 samples; built and cached on "
+                        "first use, a few minutes)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the generated instance")
+    p.add_argument("--lam1", type=float, default=0.1, help="weight of the R-norm (Eq. 2)")
+    p.add_argument("--lam2", type=float, default=0.1, help="weight of the A-norm (Eq. 5)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of tables")
 
 
-def _cmd_verify(args: argparse.Namespace) -> int:
-    from . import verification
-
-    ds = _load(args)
-    report = verification.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, lam1=args.lam1, lam2=args.lam2)
-    if args.json:
-        print(json.dumps(report.to_dict(), indent=2))
-    else:
-        print(report.table())
-    return 0 if report.ok else 1
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="convexterrain", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    def data_args(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--data", help="a TerrainDataset .npz (default: a generated instance)")
-        p.add_argument("--sim", action="store_true",
-                       help="the default simulated dataset (5 terrains x 20 runs, 4000 samples; built and cached on "
-                            "first use, a few minutes)")
-        p.add_argument("--seed", type=int, default=0, help="seed of the generated instance")
-        p.add_argument("--lam1", type=float, default=0.1, help="weight of the R-norm (Eq. 2)")
-        p.add_argument("--lam2", type=float, default=0.1, help="weight of the A-norm (Eq. 5)")
-        p.add_argument("--json", action="store_true", help="print JSON instead of tables")
-
+def register(sub) -> None:
     for name, helptext in [
         ("demo", "fit TRAL on a generated instance with every solver and compare"),
         ("fit", "fit TRAL on a dataset with the chosen solvers and compare"),
@@ -157,32 +126,3 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--solvers", default="paper,mm,alternating", help="comma-separated solver names")
         p.add_argument("--max-iter", type=int, default=500)
         p.set_defaults(func=_cmd_fit)
-
-    p = sub.add_parser("simulate", help="simulate terrain runs and write a dataset")
-    p.add_argument("--out", required=True, help="output .npz path")
-    p.add_argument("--runs", type=int, default=20, help="runs per terrain (default 20)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--instances", type=int, default=4000, help="samples kept over all runs")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: the cores, at most 2)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_simulate)
-
-    p = sub.add_parser("verify", help="run the verification suite (certificates, decrease, convexity)")
-    data_args(p)
-    p.set_defaults(func=_cmd_verify)
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args))
-    except (DataError, SolverError) as exc:
-        print(f"convexterrain: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

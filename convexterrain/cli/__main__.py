@@ -1,0 +1,5 @@
+"""``python -m convexterrain.cli``."""
+
+from . import main
+
+raise SystemExit(main())
