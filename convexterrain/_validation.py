@@ -28,9 +28,10 @@ def as_float_matrix(a: object, name: str, *, ndim: int = 2, allow_1d: bool = Fal
     allow_1d : bool
         If true and ``ndim == 2``, a 1-D input is accepted as a single column.
     """
+    check_numeric_dtype(a, name)
     try:
         arr = np.asarray(a, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise DataError(f"{name} must be numeric, got {type(a).__name__}: {exc}") from None
     if allow_1d and ndim == 2 and arr.ndim == 1:
         arr = arr[:, None]
@@ -42,6 +43,46 @@ def as_float_matrix(a: object, name: str, *, ndim: int = 2, allow_1d: bool = Fal
         bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
         raise DataError(f"{name} contains {bad} NaN or Inf value(s)")
     return np.ascontiguousarray(arr)
+
+
+def check_numeric_dtype(a: object, name: str) -> None:
+    """Refuse arrays that are not real numbers: strings, bytes, complex, dates, records.
+
+    scikit-learn's rule: features must already be numbers. ``np.asarray(a, float)`` would
+    silently parse numeric strings (``"1.5"``) and drop imaginary parts, so a wrong
+    ``dtype`` is an error, not a conversion. An object array is accepted only if no
+    element is a string or bytes (it may hold Python or numpy numbers).
+    """
+    if isinstance(a, str | bytes):
+        raise DataError(f"{name} must be a numeric array, got {type(a).__name__}")
+    try:
+        raw = a if isinstance(a, np.ndarray) else np.asarray(a)
+    except (TypeError, ValueError) as exc:  # ragged nesting and the like
+        raise DataError(f"{name} must be a numeric array: {exc}") from None
+    kind = raw.dtype.kind
+    if kind in "US":
+        raise DataError(f"{name} has string dtype {raw.dtype}; convert it to numbers explicitly (strings are refused, "
+                        "as in scikit-learn)")
+    if kind == "c":
+        raise DataError(f"{name} is complex ({raw.dtype}); only real numbers are accepted")
+    if kind in "mMV":
+        raise DataError(f"{name} has non-numeric dtype {raw.dtype}")
+    if kind == "O" and any(isinstance(v, str | bytes) for v in raw.flat):
+        raise DataError(f"{name} is an object array containing strings; convert it to numbers explicitly")
+
+
+#: Largest (and smallest non-zero) magnitude of an entry of the least-squares data. Beyond
+#: it the sums of squares of Eq. (4) overflow float64 (or underflow to zero: a Gram matrix
+#: of 1e-200 features is exactly 0), so the objective would be inf or meaningless.
+MAX_MAGNITUDE = 1e100
+
+
+def check_magnitude(a: np.ndarray, name: str) -> None:
+    """Refuse a finite array whose non-zero entries are too large or too small to square (see MAX_MAGNITUDE)."""
+    amax = float(np.max(np.abs(a))) if a.size else 0.0
+    if amax > MAX_MAGNITUDE or 0.0 < amax < 1.0 / MAX_MAGNITUDE:
+        raise DataError(f"{name} has entries of magnitude up to {amax:.3g}, outside [1e-100, 1e100]: its sums of "
+                        "squares would overflow or underflow float64; rescale it (e.g. standardise the features)")
 
 
 def check_modality_sizes(modality_sizes: Sequence[int], d: int) -> tuple[int, ...]:
@@ -110,11 +151,95 @@ def labels_to_one_hot(terrain: object, n: int, n_classes: int | None = None) -> 
     return Z, labels
 
 
+def encode_labels(y: object, n: int, name: str = "terrain") -> tuple[np.ndarray, np.ndarray]:
+    """Map class labels to ``0..c-1`` by scikit-learn's rule.
+
+    Any 1-D array of labels is accepted: integers, booleans, strings, or floats that are
+    whole numbers; the classes are the sorted unique labels (``np.unique``), as in
+    ``LabelEncoder``. Refused, with a ``DataError``: continuous (non-integral) floats,
+    NaN, missing values (``None``), labels of mixed kinds (strings and numbers), and
+    anything that is not 1-D of length ``n``.
+
+    Returns
+    -------
+    classes : ndarray of shape (c,)
+        The distinct labels in sorted order (``classes_``).
+    codes : ndarray of shape (n,), int64
+        ``classes[codes]`` reproduces the labels.
+    """
+    if isinstance(y, str | bytes):
+        raise DataError(f"{name} must be an array of labels, got a single {type(y).__name__}")
+    # A list goes through an object array first: np.asarray(["a", 1]) would silently turn
+    # the number into the string "1", hiding a mix of label kinds.
+    try:
+        t = y if isinstance(y, np.ndarray) else np.asarray(y, dtype=object)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"{name} must be a 1-D array of labels: {exc}") from None
+    if t.ndim != 1:
+        raise DataError(f"{name} labels must be 1-D, got shape {t.shape}")
+    if t.shape[0] != n:
+        raise DataError(f"{name} has {t.shape[0]} labels but X has {n} rows")
+    if n == 0:
+        raise DataError(f"{name} is empty")
+    if t.dtype.kind == "O":
+        kinds = set()
+        for v in t:
+            if isinstance(v, str | np.str_):
+                kinds.add("string")
+            elif isinstance(v, bytes | np.bytes_):
+                kinds.add("bytes")
+            elif isinstance(v, bool | int | float | np.integer | np.floating | np.bool_):
+                kinds.add("number")
+            elif v is None:
+                raise DataError(f"{name} labels contain a missing value (None)")
+            else:
+                raise DataError(f"{name} labels must be numbers or strings, got {type(v).__name__}")
+        if len(kinds) > 1:
+            raise DataError(f"{name} labels mix {' and '.join(sorted(kinds))}; use one kind (scikit-learn refuses "
+                            "mixed label types too)")
+        t = np.asarray(t.tolist())
+    kind = t.dtype.kind
+    if kind in "cmMVO":
+        raise DataError(f"{name} labels have unsupported dtype {t.dtype}")
+    if kind == "f":
+        if not np.all(np.isfinite(t)):
+            raise DataError(f"{name} labels contain NaN or Inf")
+        if not np.all(t == np.round(t)):
+            raise DataError(f"{name} labels are continuous (non-integral floats); class labels must be discrete "
+                            "(integers, booleans or strings)")
+    try:
+        classes, codes = np.unique(t, return_inverse=True)
+    except TypeError as exc:
+        raise DataError(f"{name} labels cannot be ordered: {exc}") from None
+    return classes, codes.reshape(-1).astype(np.int64)
+
+
+def one_hot(codes: np.ndarray, c: int) -> np.ndarray:
+    """(n, c) indicator matrix of integer codes in ``0..c-1`` (the paper's Zᵀ)."""
+    Z = np.zeros((codes.shape[0], c))
+    Z[np.arange(codes.shape[0]), codes] = 1.0
+    return Z
+
+
+def encode_terrain(terrain: object, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Terrain as ``(Z, classes)``: (n,) labels by :func:`encode_labels`, or an (n, c) one-hot matrix.
+
+    A 2-D ``terrain`` must be one-hot with every column used; its classes are ``0..c-1``.
+    """
+    t = terrain if isinstance(terrain, np.ndarray) else np.asarray(terrain, dtype=object)
+    if t.ndim == 2:
+        Z, _ = labels_to_one_hot(np.asarray(terrain), n)
+        return Z, np.arange(Z.shape[1])
+    classes, codes = encode_labels(terrain, n)
+    return one_hot(codes, classes.shape[0]), classes
+
+
 def as_one_hot(Z: object, n: int) -> np.ndarray:
-    """Z as an (n, c) float matrix: (n,) integer labels are one-hot encoded, 2-D is validated."""
-    z = np.asarray(Z)
+    """Z as an (n, c) float matrix: (n,) labels of any kind are one-hot encoded (:func:`encode_labels`),
+    2-D is validated as numbers."""
+    z = Z if isinstance(Z, np.ndarray) else np.asarray(Z, dtype=object)
     if z.ndim == 1:
-        return labels_to_one_hot(z, n)[0]
+        return encode_terrain(Z, n)[0]
     Zm = as_float_matrix(z, "Z")
     check_rows(Zm, n, "Z")
     return Zm

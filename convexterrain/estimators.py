@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._validation import as_float_matrix, check_modality_sizes, check_rows, labels_to_one_hot
+from ._validation import as_float_matrix, check_modality_sizes, check_rows, encode_terrain
 from .errors import DataError
 from .solvers import SOLVERS, SolverResult, solve
 from .tral.groups import group_sq_norms
@@ -131,7 +131,7 @@ class TRAL:
         Parameters
         ----------
         X : (n, d) features.  Y : (n, r) or (n,) expert controls.
-        terrain : (n,) integer labels or (n, c) one-hot.
+        terrain : (n,) labels (integers, booleans or strings, mapped to ``classes_``) or (n, c) one-hot.
         modality_sizes : d_1..d_m, summing to d.
         """
         if self.solver not in SOLVERS:
@@ -141,17 +141,9 @@ class TRAL:
         Y = as_float_matrix(Y, "Y", allow_1d=True)
         check_rows(Y, n, "Y")
         sizes = check_modality_sizes(modality_sizes, d)
-        t = np.asarray(terrain)
-        if t.ndim == 1:
-            if t.shape[0] != n:
-                raise DataError(f"terrain has {t.shape[0]} entries but X has {n} rows")
-            if t.dtype.kind not in "iu" and not (t.dtype.kind == "f" and np.all(t == np.round(t))):
-                raise DataError(f"terrain labels must be integers, got dtype {t.dtype}")
-            self.classes_, codes = np.unique(t, return_inverse=True)
-            Z, _ = labels_to_one_hot(codes, n)
-        else:
-            Z, _ = labels_to_one_hot(t, n)
-            self.classes_ = np.arange(Z.shape[1])
+        # scikit-learn's label rule (any integers, booleans or strings; classes_ sorted):
+        # _validation.encode_labels.
+        Z, self.classes_ = encode_terrain(terrain, n)
         if Z.shape[1] < 2:
             raise DataError("terrain has a single class; TRAL needs at least two terrain types")
         if self.fit_intercept:

@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import json
 import os
+import struct
+import tokenize
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,7 +37,8 @@ class TerrainDataset:
     Y : ndarray of shape (n, r) or (n,)
         Expert controls (the demonstrations; the paper's Yᵀ).
     terrain : ndarray of shape (n,)
-        Integer terrain labels in ``0..len(terrain_names)-1``; every label must occur.
+        Integer terrain labels in ``0..len(terrain_names)-1``, or the names themselves
+        (stored as their indices); every terrain must occur.
     terrain_names : sequence of str
         Name of each terrain type.
     modalities : sequence of (str, int)
@@ -68,11 +73,22 @@ class TerrainDataset:
         terrain = np.asarray(self.terrain)
         if terrain.ndim != 1 or terrain.shape[0] != n:
             raise DataError(f"terrain must have shape ({n},), got {terrain.shape}")
-        if terrain.dtype.kind not in "iu":
-            raise DataError(f"terrain labels must be integers, got dtype {terrain.dtype}")
+        if isinstance(self.terrain_names, str | bytes):
+            raise DataError("terrain_names must be a sequence of names, not a single string")
         names = tuple(str(s) for s in self.terrain_names)
         if len(set(names)) != len(names):
             raise DataError(f"terrain_names has duplicates: {names}")
+        if terrain.dtype.kind in "UO":
+            # Labels given by name are stored as indices into terrain_names (the one label
+            # rule of the package: a name is a label, and its class is its position).
+            index = {name: i for i, name in enumerate(names)}
+            unknown = sorted({str(t) for t in terrain.tolist() if not isinstance(t, str) or t not in index})
+            if unknown:
+                raise DataError(f"terrain labels {unknown[:5]} are not in terrain_names {list(names)}")
+            terrain = np.array([index[t] for t in terrain.tolist()], dtype=np.int64)
+        if terrain.dtype.kind not in "iu":
+            raise DataError(f"terrain labels must be integers (indices into terrain_names) or names, got dtype "
+                            f"{terrain.dtype}")
         if terrain.min() < 0 or terrain.max() >= len(names):
             raise DataError(f"terrain labels must lie in 0..{len(names) - 1}, got {terrain.min()}..{terrain.max()}")
         counts = np.bincount(terrain, minlength=len(names))
@@ -187,8 +203,50 @@ class TerrainDataset:
         return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays), binary=True)
 
 
-def load_dataset(path: str | os.PathLike) -> TerrainDataset:
+#: Exceptions that reading a hostile or damaged file can raise inside numpy, zipfile, zlib
+#: and json; each is turned into a DataError naming the file. Anything else is a bug.
+LOAD_ERRORS = (OSError, ValueError, KeyError, TypeError, EOFError, IndexError, OverflowError, MemoryError,
+               RecursionError, UnicodeError, zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, struct.error,
+               RuntimeError, SyntaxError, tokenize.TokenError)  # RuntimeError: zipfile, encrypted member
+
+
+def _member(f: np.lib.npyio.NpzFile, key: str, kinds: str, ndim: int, path: Path) -> np.ndarray:
+    """Array ``key`` of an opened npz, checked for dtype kind and dimension before it is used."""
+    a = f[key]
+    if not isinstance(a, np.ndarray):  # NpzFile returns the raw bytes of a member that is not .npy
+        raise DataError(f"{path}: member {key!r} is not a numpy array")
+    if a.dtype.kind not in kinds or a.ndim != ndim:
+        raise DataError(f"{path}: member {key!r} has dtype {a.dtype} and {a.ndim} dimension(s); expected "
+                        f"{ndim}-D of kind {kinds!r}")
+    return a
+
+
+#: Largest total uncompressed size of a dataset file that :func:`load_dataset` reads by
+#: default (4 GiB): a small compressed file can declare gigabytes of zeros.
+MAX_LOAD_BYTES = 4 * 2**30
+
+
+def _check_uncompressed_size(path: Path, max_bytes: int) -> None:
+    if not zipfile.is_zipfile(path):
+        return  # np.load reports what it is
+    with zipfile.ZipFile(path) as z:
+        total = sum(info.file_size for info in z.infolist())
+    if total > max_bytes:
+        raise DataError(f"{path} expands to {total / 2**30:.2f} GiB, above max_bytes = {max_bytes / 2**30:.2f} GiB; "
+                        "pass a larger max_bytes to load it")
+
+
+def load_dataset(path: str | os.PathLike, *, max_bytes: int = MAX_LOAD_BYTES) -> TerrainDataset:
     """Read a dataset written by :meth:`TerrainDataset.save` (never unpickles anything).
+
+    Every member is checked for its dtype and shape before use, and ``meta`` must be a JSON
+    object; a damaged, foreign or hostile file gives a :class:`DataError` naming the file
+    and the problem (fuzzed in ``tests/reliability/test_file_fuzzing.py``).
+
+    Parameters
+    ----------
+    path : path of the ``.npz``.
+    max_bytes : refuse files whose members expand to more than this many bytes.
 
     Raises
     ------
@@ -196,27 +254,43 @@ def load_dataset(path: str | os.PathLike) -> TerrainDataset:
         If the file is missing, is not a convexterrain dataset, or fails validation.
     """
     path = Path(path)
-    if not path.exists():
-        raise DataError(f"no dataset at {path}")
+    if not path.is_file():
+        raise DataError(f"no dataset at {path}" if not path.exists() else f"{path} is not a file")
     try:
-        with np.load(path, allow_pickle=False) as f:
+        _check_uncompressed_size(path, max_bytes)
+        f = np.load(path, allow_pickle=False)
+    except LOAD_ERRORS as exc:
+        raise DataError(f"cannot read dataset {path}: {type(exc).__name__}: {exc}") from None
+    if not isinstance(f, np.lib.npyio.NpzFile):  # a bare .npy array
+        raise DataError(f"{path} is a single .npy array, not a convexterrain dataset (.npz)")
+    try:
+        with f:
             files = set(f.files)
             need = {"format", "X", "Y", "terrain", "terrain_names", "modality_names", "modality_sizes", "run_ids"}
             if not need <= files:
                 raise DataError(f"{path} is not a convexterrain dataset: missing {sorted(need - files)}")
-            if str(f["format"]) != _FORMAT:
-                raise DataError(f"{path}: unknown format {str(f['format'])!r}, expected {_FORMAT!r}")
+            fmt = _member(f, "format", "U", 0, path)
+            if str(fmt) != _FORMAT:
+                raise DataError(f"{path}: unknown format {str(fmt)[:80]!r}, expected {_FORMAT!r}")
+            meta = {}
+            if "meta" in files:
+                meta = json.loads(str(_member(f, "meta", "U", 0, path)))
+                if not isinstance(meta, dict):
+                    raise DataError(f"{path}: meta must be a JSON object, got {type(meta).__name__}")
             return TerrainDataset(
-                X=f["X"],
-                Y=f["Y"],
-                terrain=f["terrain"],
-                terrain_names=tuple(f["terrain_names"].tolist()),
-                modalities=tuple(zip(f["modality_names"].tolist(), f["modality_sizes"].tolist(), strict=True)),
-                run_ids=f["run_ids"],
-                control_names=tuple(f["control_names"].tolist()) if "control_names" in files else None,
-                meta=json.loads(str(f["meta"])) if "meta" in files else {},
+                X=_member(f, "X", "fiub", 2, path),
+                Y=_member(f, "Y", "fiub", 2, path),
+                terrain=_member(f, "terrain", "iu", 1, path),
+                terrain_names=tuple(_member(f, "terrain_names", "U", 1, path).tolist()),
+                modalities=tuple(zip(_member(f, "modality_names", "U", 1, path).tolist(),
+                                     _member(f, "modality_sizes", "iu", 1, path).tolist(), strict=True)),
+                run_ids=_member(f, "run_ids", "iu", 1, path),
+                control_names=tuple(_member(f, "control_names", "U", 1, path).tolist())
+                if "control_names" in files else None,
+                meta=meta,
             )
-    except DataError:
-        raise
-    except (OSError, ValueError) as exc:
-        raise DataError(f"cannot read dataset {path}: {exc}") from None
+    except DataError as exc:
+        msg = str(exc)
+        raise DataError(msg if str(path) in msg else f"{path}: {msg}") from None
+    except LOAD_ERRORS as exc:
+        raise DataError(f"cannot read dataset {path}: {type(exc).__name__}: {exc}") from None

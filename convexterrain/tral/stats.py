@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .._validation import as_float_matrix, check_rows
+from .._validation import as_float_matrix, check_magnitude, check_rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,4 +95,6 @@ def _check(X: object, Y: object, Z: object) -> tuple[np.ndarray, np.ndarray, np.
     Z = as_float_matrix(Z, "Z", allow_1d=True)
     check_rows(Y, X.shape[0], "Y")
     check_rows(Z, X.shape[0], "Z")
+    for name, a in (("X", X), ("Y", Y), ("Z", Z)):
+        check_magnitude(a, name)
     return X, Y, Z

@@ -1,0 +1,148 @@
+"""Fuzzing of file loaders: any bytes in, a result or a ``DataError`` out, nothing else.
+
+A loader is a callable taking a path. :func:`check_loader` writes some bytes to a file,
+calls the loader and classifies what happened; any exception other than
+:class:`~convexterrain.errors.DataError` (a numpy traceback, a ``zipfile`` error, a
+``KeyError``...) is returned as a failure with its traceback. :func:`mutations` derives
+damaged variants of a valid file: bit flips, overwritten, inserted and deleted runs,
+truncations, and, for zip containers such as ``.npz``, members replaced by other valid
+members, by pickled objects, or by damaged ones (the damage that survives the zip CRC).
+
+The tests (``tests/reliability/test_file_fuzzing.py``) run a bounded number of cases per
+loader; ``verification/fuzz_loaders.py`` runs many more. Covering a new loader is one
+entry in their ``LOADERS`` tables: a name, the loader, and the bytes of one valid file.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import pickle
+import tempfile
+import traceback
+import zipfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataError
+
+Loader = Callable[[Path], object]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one fuzz case did: ``kind`` is ``"loaded"``, ``"refused"`` (DataError) or ``"crashed"``."""
+
+    kind: str
+    detail: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.kind != "crashed"
+
+
+def check_loader(loader: Loader, data: bytes, suffix: str, directory: str | os.PathLike | None = None) -> Outcome:
+    """Write ``data`` to a fresh file with ``suffix`` and call ``loader`` on it.
+
+    A ``DataError`` must name the file; one that does not counts as a crash, since the
+    contract is an error that says which file is wrong.
+    """
+    fd, name = tempfile.mkstemp(suffix=suffix, dir=directory)
+    path = Path(name)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        try:
+            loader(path)
+        except DataError as exc:
+            if path.name not in str(exc):
+                return Outcome("crashed", f"DataError does not name the file: {exc}")
+            return Outcome("refused", str(exc))
+        except Exception:  # the point of fuzzing: anything else is a finding
+            return Outcome("crashed", traceback.format_exc())
+        return Outcome("loaded")
+    finally:
+        path.unlink(missing_ok=True)
+
+
+def _byte_mutation(data: bytes, rng: np.random.Generator) -> bytes:
+    b = bytearray(data)
+    op = int(rng.integers(6))
+    n = len(b)
+    if n == 0 or op == 0:  # random bytes of a similar length
+        return rng.integers(0, 256, int(rng.integers(0, max(2 * n, 64)))).astype(np.uint8).tobytes()
+    i = int(rng.integers(n))
+    k = int(rng.integers(1, min(64, n) + 1))
+    if op == 1:  # bit flips
+        for j in rng.integers(0, n, k):
+            b[int(j)] ^= 1 << int(rng.integers(8))
+    elif op == 2:  # overwrite a run
+        b[i:i + k] = rng.integers(0, 256, k).astype(np.uint8).tobytes()
+    elif op == 3:  # insert a run
+        b[i:i] = rng.integers(0, 256, k).astype(np.uint8).tobytes()
+    elif op == 4:  # delete a run
+        del b[i:i + k]
+    else:  # truncate
+        del b[i:]
+    return bytes(b)
+
+
+def _npy_bytes(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, a, allow_pickle=True)
+    return buf.getvalue()
+
+
+def _member_mutation(data: bytes, rng: np.random.Generator) -> bytes | None:
+    """Replace one member of a zip container; None if ``data`` is not a readable zip."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
+            members = {info.filename: z.read(info) for info in z.infolist()}
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError):
+        return None
+    if not members:
+        return None
+    names = sorted(members)
+    target = names[int(rng.integers(len(names)))]
+    op = int(rng.integers(6))
+    if op == 0:  # a pickled object where an array belongs: must never be unpickled
+        members[target] = _npy_bytes(np.array([{"payload": os.getcwd}, None], dtype=object))
+    elif op == 1:  # another member's content under this name (wrong dtype / shape)
+        members[target] = members[names[int(rng.integers(len(names)))]]
+    elif op == 2:  # member removed
+        del members[target]
+    elif op == 3:  # damaged inside the container (survives the zip CRC)
+        members[target] = _byte_mutation(members[target], rng)
+    elif op == 4:  # strings of numbers where numbers belong
+        members[target] = _npy_bytes(np.array([["1.5", "2"], ["3", "4"]]))
+    else:  # the header declares an enormous array
+        members[target] = _npy_bytes(np.zeros(3)).replace(b"(3,)", b"(10000000000000,)", 1)
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as z:
+        for name, content in members.items():
+            z.writestr(name, content)
+    return out.getvalue()
+
+
+def mutations(valid: bytes, n: int, seed: int = 0) -> Iterator[bytes]:
+    """``n`` damaged variants of ``valid`` (deterministic for a seed): byte-level, and member-level for zips."""
+    rng = np.random.default_rng(seed)
+    is_zip = valid[:4] == b"PK\x03\x04"
+    for _ in range(n):
+        out = _member_mutation(valid, rng) if is_zip and rng.random() < 0.5 else None
+        yield _byte_mutation(valid, rng) if out is None else out
+
+
+def pickled_file() -> bytes:
+    """A plain pickle: what ``np.load(..., allow_pickle=True)`` would execute."""
+    return pickle.dumps({"payload": os.getcwd})
+
+
+def fuzz(loader: Loader, valid: bytes, suffix: str, n: int, seed: int = 0,
+         directory: str | os.PathLike | None = None) -> list[Outcome]:
+    """Run ``loader`` on the valid bytes, a pickle, empty and ``n`` mutated files; return every outcome."""
+    cases = [valid, pickled_file(), b"", *mutations(valid, n, seed)]
+    return [check_loader(loader, data, suffix, directory) for data in cases]
