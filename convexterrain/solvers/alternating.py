@@ -17,6 +17,7 @@ from ..tral.problem import TRALProblem
 from .conic_solve import CONIC_SOLVERS, DEFAULT_OPTIONS, check_solver_name, solve_conic
 from .init import resolve_start
 from .result import SolverResult, iterate
+from .screening import joint_is_zero, zero_result
 
 
 def solve(
@@ -57,6 +58,8 @@ def solve(
         return V_new, solve_conic(u_step, name, **options)
 
     guards = {"conic_solver": name, "solver_options": {**DEFAULT_OPTIONS[name], **options}}
+    if joint_is_zero(problem):  # exact zeros instead of a conic solver's 1e-9 (screening.py)
+        return zero_result(problem, V, U, f"alternating[{name}]", guards)
     return iterate(
         problem,
         step,

@@ -49,5 +49,9 @@ def solve_conic(step: ConicStep, solver: str = "clarabel", **options: object) ->
         raise SolverError(f"{name} failed: {exc}", solver=name, status="solver_error") from exc
     status = step.problem.status
     if status != cp.OPTIMAL:
-        raise SolverError(f"{name} returned status {status!r}, not 'optimal'", solver=name, status=status)
+        # Every TRAL step is feasible and bounded, so 'infeasible' or 'unbounded' means the
+        # solver lost accuracy; 'optimal_inaccurate' is not accepted either (docs/reliability.md).
+        hint = "" if status not in (cp.OPTIMAL_INACCURATE, cp.USER_LIMIT) else (
+            "; the data may be badly conditioned (standardise the features) or the iteration limit too small")
+        raise SolverError(f"{name} returned status {status!r}, not 'optimal'{hint}", solver=name, status=status)
     return np.asarray(step.variable.value, dtype=float)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..errors import DataError
 from ..tral.groups import group_sq_norms
 
 # Relative pivot size below which a Cholesky factor is treated as singular. A singular
@@ -12,15 +13,48 @@ from ..tral.groups import group_sq_norms
 # solve then returns a huge meaningless vector; the pseudo-inverse solve below is the
 # correct minimiser in that case.
 _PIVOT_RTOL = 1e-7
+#: Eigenvalues below this fraction of the largest are treated as zero by the fallback of
+#: :func:`solve_psd` (a truncated-spectrum pseudo-inverse); reported as ``psd_rcond`` in
+#: the solvers' ``guards``.
+PSD_RCOND = 1e-12
+
+#: Largest dense linear system (bytes of its matrix) a solver assembles by default: 2 GiB,
+#: a 16 384 × 16 384 float64 matrix. Above it the solver refuses instead of exhausting
+#: memory; the ``mm`` V-step's iterative path (``linear_solver="pcg"``) needs no such matrix.
+DENSE_MEMORY_BUDGET = 2 * 2**30
 
 
-def solve_psd(K: np.ndarray, B: np.ndarray) -> np.ndarray:
+def check_dense_budget(size: int, what: str, budget: float, hint: str) -> None:
+    """Refuse to assemble a dense ``size × size`` float64 matrix above ``budget`` bytes.
+
+    Raises
+    ------
+    DataError
+        Naming the system, its size in GiB, the budget, and ``hint`` (what to do instead).
+    """
+    need = 8.0 * size * size
+    if need > budget:
+        raise DataError(f"{what} is a dense {size} x {size} system ({need / 2**30:.2f} GiB), above the memory budget "
+                        f"of {budget / 2**30:.2f} GiB; {hint}")
+
+
+def check_guards(eps: float, ridge: float = 0.0) -> None:
+    """The IRLS guards must be usable: ε > 0 (a zero block has weight 1/(2ε), infinite at ε = 0), ridge ≥ 0."""
+    if not (np.isscalar(eps) and np.isfinite(eps) and eps > 0):
+        raise DataError(f"eps must be a finite number > 0 (the weight 1/(2 sqrt(|a|^2 + eps^2)) of a zero block is "
+                        f"infinite at eps = 0; docs/mathematics.md §5), got {eps!r}")
+    if not (np.isscalar(ridge) and np.isfinite(ridge) and ridge >= 0):
+        raise DataError(f"ridge must be a finite number >= 0, got {ridge!r}")
+
+
+def solve_psd(K: np.ndarray, B: np.ndarray, rcond: float = PSD_RCOND) -> np.ndarray:
     """Solve K x = B for symmetric positive semi-definite K.
 
     Cholesky when K is well positive definite; otherwise (a singular Gram matrix with
     d > n and no penalty, or a V with dependent columns in the U-step, e.g. after
     centring Z) the minimum-norm least-squares solution, which is still a minimiser of
-    the quadratic the system comes from, so descent arguments remain valid.
+    the quadratic the system comes from, so descent arguments remain valid. Eigenvalues
+    below ``rcond`` times the largest count as zero there.
     """
     try:
         L, low = scipy.linalg.cho_factor(K, lower=True, check_finite=False)
@@ -30,7 +64,7 @@ def solve_psd(K: np.ndarray, B: np.ndarray) -> np.ndarray:
     except np.linalg.LinAlgError:
         pass
     w, Q = np.linalg.eigh(0.5 * (K + K.T))
-    keep = w > max(w.max(initial=0.0), 0.0) * 1e-12
+    keep = w > max(w.max(initial=0.0), 0.0) * rcond
     return Q[:, keep] @ ((Q[:, keep].T @ B) / (w[keep][:, None] if B.ndim == 2 else w[keep]))
 
 

@@ -16,6 +16,16 @@ the V-step minimises the majoriser exactly by solving
 Smoothing: block norms are replaced by ``sqrt(‖a‖² + ε²)`` inside the weights only, so
 the weights are finite at zero blocks. The function that decreases monotonically is then
 F_ε, with ``F ≤ F_ε ≤ F + ε (λ1 c m + λ2 m)``; the history reports F itself.
+
+Ridge (a named guard, default 0): ``ridge = ρ > 0`` adds the proximal term
+``ρ ‖V − V_t‖²_F`` to the V-step majoriser and ``ρ ‖U − U_t‖²_F`` to the U-step one. It
+makes every linear system positive definite however singular or ill-conditioned the
+Gram matrix is (duplicate features, d > n, condition numbers of 1e12 and beyond), while
+the surrogate still lies above F and touches it at the current iterate: F still
+decreases at every step, and the fixed points (block-wise stationary points) are those
+of F itself. It slows convergence when ρ is large against the curvature of F; it does not
+change the problem solved. With ρ = 0 a numerically singular system is solved by the
+minimum-norm fallback of :func:`~convexterrain.solvers.linalg.solve_psd`.
 """
 
 from __future__ import annotations
@@ -27,8 +37,17 @@ import scipy.linalg
 
 from ..tral.problem import TRALProblem
 from .init import resolve_start
-from .linalg import a_weights, r_weights, solve_psd
+from .linalg import (
+    DENSE_MEMORY_BUDGET,
+    PSD_RCOND,
+    a_weights,
+    check_dense_budget,
+    check_guards,
+    r_weights,
+    solve_psd,
+)
 from .result import SolverResult, iterate
+from .screening import joint_is_zero, zero_result
 
 # Above this many unknowns (d·c) the V-step uses preconditioned conjugate gradients instead
 # of a dense dc × dc Cholesky: at d = 500, c = 5 the dense factorisation is ~5 Gflop per
@@ -51,8 +70,12 @@ def _v_step_weights(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: flo
     return w, w_hat
 
 
-def _v_step_dense(G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+def _v_step_dense(G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarray, rhs: np.ndarray,
+                  memory_budget: float = DENSE_MEMORY_BUDGET) -> np.ndarray:
     d, c = rhs.shape
+    check_dense_budget(d * c, "the mm V-step", memory_budget,
+                       "use linear_solver='pcg' (the iterative solver; with no penalty and a singular Gram matrix "
+                       "also ridge > 0) or raise memory_budget")
     # (I + UUᵀ) ⊗ G, column-stacked vec: block (a, b) is (I + UUᵀ)[a, b] · G.
     K = np.kron(np.eye(c) + UUt, G)
     K[np.diag_indices_from(K)] += w.ravel(order="F")
@@ -75,7 +98,8 @@ def _v_step_pcg(
     diag(Σ_i Q_ia² λ1 D_i), so it is exact when λ1 = 0. CG started at the current V decreases
     the quadratic surrogate at every step, so an early stop keeps the MM descent property.
     Returns None when a preconditioner block is not positive definite (singular G without
-    penalty), so the caller can fall back to the dense solve.
+    penalty), so the caller can fall back to the dense solve. A ridge enters through ``w``
+    (it is ρ on every diagonal entry) and ``rhs`` (ρ V_t), see :func:`mm_v_update`.
     """
     s, Q = np.linalg.eigh(UUt)
     s = np.maximum(s, 0.0)
@@ -117,34 +141,42 @@ def _v_step_pcg(
 
 
 def mm_v_update(
-    problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, linear_solver: str = "auto"
+    problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, linear_solver: str = "auto", *,
+    ridge: float = 0.0, memory_budget: float = DENSE_MEMORY_BUDGET,
 ) -> np.ndarray:
     """One majorise–minimise V-step (U fixed): the dc × dc system of docs/mathematics.md §5.
 
     ``linear_solver``: "dense" (Cholesky of the assembled system), "pcg" (see
     :func:`_v_step_pcg`) or "auto" (dense up to :data:`DENSE_MAX_UNKNOWNS` unknowns).
+    ``ridge`` ρ adds ρ‖V − V_t‖² to the majoriser (module docstring); ``memory_budget``
+    bounds the dense system (:func:`~convexterrain.solvers.linalg.check_dense_budget`).
     """
     data = problem.data
     d, c, _ = problem.shape
     w, w_hat = _v_step_weights(problem, V, U, eps)
     UUt = U @ U.T
     rhs = data.xtz + data.xty @ U.T
+    if ridge > 0:
+        w, rhs = w + ridge, rhs + ridge * V
     if linear_solver not in ("auto", "dense", "pcg"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
     if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
         V_new = _v_step_pcg(data.gram, UUt, w, w_hat, rhs, V)
         if V_new is not None:
             return V_new
-    return _v_step_dense(data.gram, UUt, w, w_hat, rhs)
+    return _v_step_dense(data.gram, UUt, w, w_hat, rhs, memory_budget)
 
 
-def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> np.ndarray:
-    """One majorise–minimise U-step (V fixed): ``(VᵀGV + λ2 VᵀD̂V) U = VᵀXᵀY``."""
+def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, *, ridge: float = 0.0) -> np.ndarray:
+    """One majorise–minimise U-step (V fixed): ``(VᵀGV + λ2 VᵀD̂V + ρI) U = VᵀXᵀY + ρU_t``."""
     data, sizes = problem.data, problem.modality_sizes
     K = V.T @ data.gram @ V
+    rhs = V.T @ data.xty
     if problem.lam2 > 0:
         K = K + problem.lam2 * (V.T * a_weights(V, U, sizes, eps)) @ V
-    return solve_psd(K, V.T @ data.xty)
+    if ridge > 0:
+        K, rhs = K + ridge * np.eye(K.shape[0]), rhs + ridge * U
+    return solve_psd(K, rhs)
 
 
 def solve(
@@ -157,6 +189,8 @@ def solve(
     time_limit: float | None = None,
     eps: float = 1e-8,
     linear_solver: str = "auto",
+    ridge: float = 0.0,
+    memory_budget: float = DENSE_MEMORY_BUDGET,
     keep_iterates: bool = False,
     callback: Callable | None = None,
 ) -> SolverResult:
@@ -169,20 +203,27 @@ def solve(
     tol, max_iter, time_limit : stopping rule (see :func:`convexterrain.solvers.result.iterate`).
     eps : smoothing ε of the block weights (reported in ``guards``).
     linear_solver : how the V-step system is solved, see :func:`mm_v_update`.
+    ridge : proximal ridge ρ ≥ 0 of both steps (module docstring; reported in ``guards``).
+    memory_budget : bytes allowed for the dense V-step system; above it a ``DataError``
+        points to ``linear_solver="pcg"``.
     """
+    check_guards(eps, ridge)
     if linear_solver not in ("auto", "dense", "pcg"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
     V, U = resolve_start(problem, V0, U0)
 
     def step(V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        V_new = mm_v_update(problem, V, U, eps, linear_solver)
-        return V_new, mm_u_update(problem, V_new, U, eps)
+        V_new = mm_v_update(problem, V, U, eps, linear_solver, ridge=ridge, memory_budget=memory_budget)
+        return V_new, mm_u_update(problem, V_new, U, eps, ridge=ridge)
 
     d, c, _ = problem.shape
-    guards = {"eps": eps, "linear_solver": linear_solver}
+    guards = {"eps": eps, "linear_solver": linear_solver, "ridge": ridge, "psd_rcond": PSD_RCOND,
+              "memory_budget": memory_budget}
     if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
         guards.update(pcg_rtol=PCG_RTOL, pcg_max_iter=PCG_MAX_ITER)
 
+    if joint_is_zero(problem):  # exact zeros, which IRLS would only approach (screening.py)
+        return zero_result(problem, V, U, "mm", guards)
     return iterate(
         problem,
         step,

@@ -13,13 +13,24 @@ import numpy as np
 
 from ..tral.problem import TRALProblem
 from .init import resolve_start
-from .linalg import a_weights, r_weights, solve_psd
+from .linalg import (
+    DENSE_MEMORY_BUDGET,
+    PSD_RCOND,
+    a_weights,
+    check_dense_budget,
+    check_guards,
+    r_weights,
+    solve_psd,
+)
 from .result import SolverResult, iterate
 
 
-def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> np.ndarray:
+def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float,
+                   memory_budget: float = DENSE_MEMORY_BUDGET) -> np.ndarray:
     """Step 4, 5 and 7: ``v_i = (XXᵀ + λ1 D_i + λ2 D̂)⁻¹ X z_iᵀ`` for each class i (Eq. 8)."""
     data, sizes = problem.data, problem.modality_sizes
+    check_dense_budget(data.d, "Eq. (8) of the paper solver", memory_budget,
+                       "the printed algorithm inverts a d x d matrix; use solver='mm' with linear_solver='pcg'")
     G = data.gram
     # READING (step 4): "the i-th diagonal element of D is I/(2‖v_i‖)". The R-norm has one
     # block per (class i, modality j), so D is taken per column i as
@@ -59,6 +70,7 @@ def solve(
     max_iter: int = 200,
     time_limit: float | None = None,
     eps: float = 1e-8,
+    memory_budget: float = DENSE_MEMORY_BUDGET,
     keep_iterates: bool = False,
     callback: Callable | None = None,
 ) -> SolverResult:
@@ -71,17 +83,19 @@ def solve(
     tol : relative change of F to stop ("while not converge", step 3: the paper gives no
         test; READING: the same relative-change rule as every solver here).
     max_iter, time_limit : iteration and wall-time limits.
-    eps : smoothing of the block weights at zero blocks.
+    eps : smoothing of the block weights at zero blocks (> 0).
+    memory_budget : bytes allowed for the d × d system of Eq. (8).
 
     Returns
     -------
     SolverResult
         Its ``history`` is F of Eq. (4), which this algorithm may increase.
     """
+    check_guards(eps)
     V, U = resolve_start(problem, V0, U0)
 
     def step(V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        V_new = paper_v_update(problem, V, U, eps)
+        V_new = paper_v_update(problem, V, U, eps, memory_budget)
         # READING: step 8 uses the V just computed in step 7 (Gauss–Seidel order, as the
         # proof's Eq. (12) with V(t+1) implies).
         return V_new, paper_u_update(problem, V_new)
@@ -95,7 +109,7 @@ def solve(
         tol=tol,
         max_iter=max_iter,
         time_limit=time_limit,
-        guards={"eps": eps},
+        guards={"eps": eps, "psd_rcond": PSD_RCOND, "memory_budget": memory_budget},
         keep_iterates=keep_iterates,
         callback=callback,
     )

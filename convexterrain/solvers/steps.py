@@ -17,7 +17,9 @@ from ..tral.conic import representation_problem, u_step_problem, v_step_problem
 from ..tral.objective import check_lambdas, check_vu
 from ..tral.problem import TRALProblem
 from .conic_solve import check_solver_name, solve_conic
+from .linalg import check_guards
 from .mm import mm_u_update, mm_v_update
+from .screening import v_step_is_zero
 
 _STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm")
 
@@ -58,8 +60,12 @@ def mm_v_step(
     """argmin_V F(V, U) on a prepared problem by the MM V-update iterated to ``tol``.
 
     Starts from the least-squares V of Eq. (1). Raises ``SolverError`` (status
-    ``max_iter`` or ``time_limit``) when it stops before ``tol``.
+    ``max_iter`` or ``time_limit``) when it stops before ``tol``. Returns exact zeros when
+    λ1 is at or above the threshold of :mod:`~convexterrain.solvers.screening`.
     """
+    check_guards(eps)
+    if v_step_is_zero(problem, U):
+        return np.zeros((problem.shape[0], U.shape[0]))
     V0 = np.linalg.lstsq(problem.data.A, problem.data.Bz, rcond=1e-10)[0]
     return _mm_fixed_point(
         lambda V: mm_v_update(problem, V, U, eps), V0, lambda V: problem.objective(V, U), tol, max_iter, time_limit
@@ -96,6 +102,8 @@ def solve_v_step(
     _, U = check_vu(np.zeros((d, c)), U, d, c, r)
     if name == "mm":
         return mm_v_step(prob, U, tol=tol, max_iter=max_iter, eps=eps)
+    if v_step_is_zero(prob, U):  # exact zeros (screening.py), not a conic solver's 1e-9
+        return np.zeros((d, c))
     step = v_step_problem(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U)
     return solve_conic(step, name, **options)
 
@@ -124,6 +132,7 @@ def solve_u_step(
     d, c, r = prob.shape
     V, _ = check_vu(V, None, d, c, r)
     if name == "mm":
+        check_guards(eps)
         U0 = np.linalg.lstsq(prob.data.A @ V, prob.data.By, rcond=1e-10)[0]
         return _mm_fixed_point(
             lambda U: mm_u_update(prob, V, U, eps), U0, lambda U: prob.objective(V, U), tol, max_iter
@@ -148,7 +157,8 @@ def representation_learning(
 
     Eq. (3) separates over the c columns into group lassos with the modalities as groups;
     in the ``(1/2n)‖z − Xv‖² + α Σ_g ‖v_g‖`` convention of group-lasso libraries that is
-    ``α = λ1 / (2n)`` (docs/mathematics.md §2).
+    ``α = λ1 / (2n)`` (docs/mathematics.md §2). For λ1 at or above max_{i,j} 2‖X_{g_j}ᵀ z_i‖
+    the minimiser is exactly zero and is returned as such (:mod:`~convexterrain.solvers.screening`).
     """
     name = check_solver_name(solver, _STEP_SOLVERS)
     X = as_float_matrix(X, "X")
@@ -157,5 +167,7 @@ def representation_learning(
     prob = _problem(X, np.zeros((X.shape[0], 1)), Z, check_modality_sizes(modality_sizes, X.shape[1]), lam1, 0.0)
     if name == "mm":
         return mm_v_step(prob, np.zeros((prob.shape[1], 1)), tol=tol, max_iter=max_iter, eps=eps)
+    if v_step_is_zero(prob, None):
+        return np.zeros((prob.shape[0], prob.shape[1]))
     step = representation_problem(prob.data, prob.modality_sizes, prob.lam1)
     return solve_conic(step, name, **options)

@@ -48,7 +48,8 @@ def test_result_records_everything():
     res = solve(p, "mm", max_iter=7, tol=0.0, keep_iterates=True)
     assert res.n_iter == 7 and len(res.history) == 8 and len(res.times) == 7 and len(res.iterates) == 7
     assert res.status == "max_iter" and not res.converged
-    assert res.guards == {"eps": 1e-8, "linear_solver": "auto"}
+    assert res.guards == {"eps": 1e-8, "linear_solver": "auto", "ridge": 0.0, "psd_rcond": 1e-12,
+                          "memory_budget": 2 * 2**30}
     assert res.objective == res.history[-1] == pytest.approx(p.objective(res.V, res.U))
     V0, U0 = least_squares_init(p)
     assert res.history[0] == pytest.approx(p.objective(V0, U0))
