@@ -55,17 +55,31 @@ def solve_psd(K: np.ndarray, B: np.ndarray, rcond: float = PSD_RCOND) -> np.ndar
     centring Z) the minimum-norm least-squares solution, which is still a minimiser of
     the quadratic the system comes from, so descent arguments remain valid. Eigenvalues
     below ``rcond`` times the largest count as zero there.
+
+    K is first scaled symmetrically to unit diagonal (x = S y with S K S y = S B, S =
+    diag(K)^(-1/2)). The IRLS weights of nearly-zero blocks are ~1/ε, many orders above
+    the Gram entries; unscaled, the relative cut-off then discarded genuine curvature of
+    the data and returned a point that increased F (found by
+    tests/reliability/test_properties.py::test_mm_never_increases_the_objective). After
+    scaling, what is cut is singular relative to its own diagonal. A zero diagonal entry
+    of a PSD matrix means a zero row and column, which is left unscaled.
     """
+    diag = np.diag(K)
+    scale = np.where(diag > 0, 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0)), 1.0)
+    Ks = K * scale[:, None] * scale[None, :]
+    Bs = B * (scale[:, None] if B.ndim == 2 else scale)
     try:
-        L, low = scipy.linalg.cho_factor(K, lower=True, check_finite=False)
+        L, low = scipy.linalg.cho_factor(Ks, lower=True, check_finite=False)
         piv = np.abs(np.diag(L))
         if piv.min() > _PIVOT_RTOL * piv.max():
-            return scipy.linalg.cho_solve((L, low), B, check_finite=False)
+            Y = scipy.linalg.cho_solve((L, low), Bs, check_finite=False)
+            return Y * (scale[:, None] if B.ndim == 2 else scale)
     except np.linalg.LinAlgError:
         pass
-    w, Q = np.linalg.eigh(0.5 * (K + K.T))
+    w, Q = np.linalg.eigh(0.5 * (Ks + Ks.T))
     keep = w > max(w.max(initial=0.0), 0.0) * rcond
-    return Q[:, keep] @ ((Q[:, keep].T @ B) / (w[keep][:, None] if B.ndim == 2 else w[keep]))
+    Y = Q[:, keep] @ ((Q[:, keep].T @ Bs) / (w[keep][:, None] if B.ndim == 2 else w[keep]))
+    return Y * (scale[:, None] if B.ndim == 2 else scale)
 
 
 def smoothed_inverse_weights(sq_norms: np.ndarray, eps: float) -> np.ndarray:

@@ -30,6 +30,11 @@ from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .result import SolverResult
 
+#: λ within this relative distance below a threshold counts as at it: the threshold is
+#: computed with rounding of this order, and there the optimal blocks have norms of the
+#: same relative order, so the zero solution's gap is below rounding of F.
+SCREEN_RTOL = 1e-12
+
 
 def lam1_max(B: np.ndarray, modality_sizes: tuple[int, ...]) -> float:
     """max_{i,j} 2‖B[g_j, i]‖: λ1 at and above which V = 0 minimises the step with gradient −2B at 0."""
@@ -45,13 +50,14 @@ def v_step_is_zero(problem: TRALProblem, U: np.ndarray | None) -> bool:
     """True when V = 0 is an exact minimiser of the V-step at ``U`` (of Eq. 3 when ``U`` is None)."""
     data = problem.data
     B = data.xtz if U is None else data.xtz + data.xty @ U.T
-    return problem.lam1 >= lam1_max(B, problem.modality_sizes)
+    return problem.lam1 >= lam1_max(B, problem.modality_sizes) * (1 - SCREEN_RTOL)
 
 
 def joint_is_zero(problem: TRALProblem) -> bool:
     """True when (0, 0) is a global minimiser of Eq. (4) (module docstring)."""
     sizes = problem.modality_sizes
-    return problem.lam1 >= lam1_max(problem.data.xtz, sizes) and problem.lam2 >= lam2_max(problem.data, sizes)
+    return (problem.lam1 >= lam1_max(problem.data.xtz, sizes) * (1 - SCREEN_RTOL)
+            and problem.lam2 >= lam2_max(problem.data, sizes) * (1 - SCREEN_RTOL))
 
 
 def zero_result(problem: TRALProblem, V0: np.ndarray, U0: np.ndarray, solver: str, guards: dict) -> SolverResult:
