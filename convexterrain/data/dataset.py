@@ -188,6 +188,9 @@ class TerrainDataset:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+        return atomic_write(path, self._write_npz, binary=True)
+
+    def _write_npz(self, fh: object) -> None:
         arrays = {
             "format": np.array(_FORMAT),
             "X": self.X,
@@ -200,7 +203,7 @@ class TerrainDataset:
             "control_names": np.array(self.control_names, dtype=str),
             "meta": np.array(json.dumps(self.meta, sort_keys=True)),
         }
-        return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays), binary=True)
+        np.savez_compressed(fh, **arrays)
 
 
 #: Exceptions that reading a hostile or damaged file can raise inside numpy, zipfile, zlib

@@ -9,20 +9,24 @@ truncations, and, for zip containers such as ``.npz``, members replaced by other
 members, by pickled objects, or by damaged ones (the damage that survives the zip CRC).
 
 The tests (``tests/reliability/test_file_fuzzing.py``) run a bounded number of cases per
-loader; ``verification/fuzz_loaders.py`` runs many more. Covering a new loader is one
-entry in their ``LOADERS`` tables: a name, the loader, and the bytes of one valid file.
+loader of :data:`TARGETS`; ``verification/fuzz_loaders.py`` runs many more. Covering a new
+loader is one entry there: a name, the loader's import path, a function returning the
+bytes of one valid file, and the file suffix. Loaders are imported when used, so a loader
+from a layer above ``data`` (models, bags) can be listed without an upward import.
 """
 
 from __future__ import annotations
 
+import importlib
 import io
+import json
 import os
 import pickle
 import tempfile
 import traceback
 import zipfile
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -146,3 +150,40 @@ def fuzz(loader: Loader, valid: bytes, suffix: str, n: int, seed: int = 0,
     """Run ``loader`` on the valid bytes, a pickle, empty and ``n`` mutated files; return every outcome."""
     cases = [valid, pickled_file(), b"", *mutations(valid, n, seed)]
     return [check_loader(loader, data, suffix, directory) for data in cases]
+
+
+def valid_dataset_bytes() -> bytes:
+    """A small valid ``TerrainDataset`` ``.npz``, in memory."""
+    from .synthetic import make_tral_instance
+
+    ds = make_tral_instance(n=12, modality_sizes=(2, 3), n_classes=2, seed=0)
+    buf = io.BytesIO()
+    ds._write_npz(buf)
+    return buf.getvalue()
+
+
+def valid_results_bytes() -> bytes:
+    """A small valid results JSON, as the package's writers produce (non-finite numbers as strings)."""
+    return json.dumps({"script": "verification/check_convexity.py", "ok": True, "lam1": 0.1,
+                       "figures": {"bound": "inf", "history": [3.5, 2.0, 1.25]}}).encode()
+
+
+@dataclass(frozen=True)
+class FuzzTarget:
+    """One loader to fuzz: ``loader`` is ``"module:function"``, ``valid()`` the bytes of a valid file."""
+
+    name: str
+    loader: str
+    valid: Callable[[], bytes] = field(repr=False)
+    suffix: str
+
+    def load(self) -> Loader:
+        module, func = self.loader.split(":")
+        return getattr(importlib.import_module(module), func)
+
+
+#: Every loader of the package that reads a file (one line each).
+TARGETS: list[FuzzTarget] = [
+    FuzzTarget("dataset", "convexterrain.data.dataset:load_dataset", valid_dataset_bytes, ".npz"),
+    FuzzTarget("results", "convexterrain.data.results:load_results", valid_results_bytes, ".json"),
+]
