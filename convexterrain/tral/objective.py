@@ -53,7 +53,9 @@ def check_lambdas(lam1: float, lam2: float | None = None) -> None:
     for name, lam in (("lam1", lam1), ("lam2", lam2)):
         if lam is None:
             continue
-        if not np.isscalar(lam) or not np.isfinite(lam) or lam < 0:
+        if not isinstance(lam, int | float | np.integer | np.floating) or isinstance(lam, bool) or not (
+            np.isfinite(lam) and lam >= 0
+        ):
             raise DataError(f"{name} must be a finite number >= 0, got {lam!r}")
 
 

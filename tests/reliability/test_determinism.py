@@ -1,0 +1,111 @@
+"""Determinism and independence (issue 14, deliverable 5).
+
+The same inputs and seed give the same outputs bit for bit for the simulators, the
+generated instances and the ``paper`` and ``mm`` solvers; the conic (``alternating``)
+solvers agree within their tolerance (docs/reliability.md). Different runs, terrains and
+seeds give different streams: a simulator that repeated one run twenty times, or a
+dataset builder that gave every run the same seed, fails here (every split by run would
+then leak).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import convexterrain as ct
+from convexterrain import features
+from convexterrain.data.synthetic import make_tral_instance
+from convexterrain.repro import simulate_dataset
+from convexterrain.repro import terrain_dataset as td
+from convexterrain.sim.run import run_duration, run_seed, simulate_run
+
+SHORT = {"duration": 2.0, "width": 64, "height": 64, "keep_frames": [10]}
+
+
+def streams_of(run) -> dict[str, np.ndarray]:
+    out = {f"{k}.t": t for k, (t, _) in run.streams.items()} | {k: v for k, (_, v) in run.streams.items()}
+    return out | {"controls": run.controls, "rgb": run.frames[0].rgb, "depth": run.frames[0].depth}
+
+
+@pytest.fixture(scope="module")
+def grass0():
+    return simulate_run("grass", run_seed(0, "grass", 0), **SHORT)
+
+
+def test_same_terrain_and_seed_give_the_same_run_bit_for_bit(grass0):
+    again = simulate_run("grass", run_seed(0, "grass", 0), **SHORT)
+    a, b = streams_of(grass0), streams_of(again)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+
+
+@pytest.mark.parametrize(("terrain", "seed", "j"), [("grass", 0, 1), ("grass", 1, 0), ("mud", 0, 0)],
+                         ids=["other run", "other seed", "other terrain"])
+def test_other_runs_seeds_and_terrains_give_different_streams(grass0, terrain, seed, j):
+    other = simulate_run(terrain, run_seed(seed, terrain, j), **SHORT)
+    a, b = streams_of(grass0), streams_of(other)
+    # Same duration, so the clocks could coincide; the measurements must not.
+    for k in ("imu", "odometry", "power", "rgb"):
+        assert a[k].shape == b[k].shape
+        assert not np.allclose(a[k], b[k]), k
+
+
+def test_twenty_runs_of_a_terrain_have_distinct_seeds_and_durations():
+    seeds = [run_seed(0, "rock", j) for j in range(20)]
+    assert len({(s.entropy, tuple(s.spawn_key)) for s in seeds}) == 20
+    assert len({run_duration(s) for s in seeds}) == 20
+    assert run_seed(0, "rock", 3).spawn_key != run_seed(0, "mud", 3).spawn_key
+
+
+def test_dataset_builder_gives_every_run_its_own_seed(monkeypatch):
+    # The builder's wiring, without rendering: each task's rows are a fingerprint of its seed.
+    def fingerprint(task):
+        terrain, ss, _, _, keep = task
+        value = float(np.random.default_rng(ss).random())
+        X = np.full((len(keep), len(features.MODALITIES)), value)
+        summary = {"terrain": terrain.name, "modalities": tuple((m, 1) for m in features.MODALITIES)}
+        return X, np.zeros((len(keep), 2)), summary
+
+    monkeypatch.setattr(td, "_features_for_run", fingerprint)
+    ds = simulate_dataset(runs_per_terrain=20, seed=0, n_instances=200, progress=False, width=64, height=64)
+    per_run = {int(r): ds.X[ds.run_ids == r, 0] for r in np.unique(ds.run_ids)}
+    assert len(per_run) == 100  # 5 terrains x 20 runs, each with rows
+    assert all(np.all(v == v[0]) for v in per_run.values())  # one run, one seed
+    assert len({float(v[0]) for v in per_run.values()}) == 100  # no two runs share a seed
+    again = simulate_dataset(runs_per_terrain=20, seed=0, n_instances=200, progress=False, width=64, height=64)
+    other = simulate_dataset(runs_per_terrain=20, seed=1, n_instances=200, progress=False, width=64, height=64)
+    assert np.array_equal(again.X, ds.X) and not np.allclose(other.X, ds.X)
+
+
+def test_generated_instances_are_seeded():
+    a, b = make_tral_instance(seed=3), make_tral_instance(seed=3)
+    c = make_tral_instance(seed=4)
+    assert np.array_equal(a.X, b.X) and np.array_equal(a.Y, b.Y) and np.array_equal(a.terrain, b.terrain)
+    assert not np.allclose(a.X, c.X)
+
+
+@pytest.mark.parametrize("solver", ["mm", "paper"])
+def test_iterative_solvers_are_bit_for_bit_reproducible(solver):
+    ds = make_tral_instance(n=300, modality_sizes=(5, 5, 5, 5), n_classes=3, seed=9)
+
+    def fit(data):
+        return ct.TRAL(solver=solver, max_iter=60).fit(data.X, data.Y, data.terrain, data.modality_sizes)
+
+    a, b = fit(ds), fit(ds)
+    assert np.array_equal(a.V_, b.V_) and np.array_equal(a.U_, b.U_) and a.history_ == b.history_
+    c = fit(make_tral_instance(n=300, modality_sizes=(5, 5, 5, 5), n_classes=3, seed=10))
+    assert not np.allclose(a.V_, c.V_)
+
+
+def test_conic_solver_is_reproducible_within_its_tolerance():
+    ds = make_tral_instance(n=120, modality_sizes=(3, 3, 3), n_classes=3, seed=9)
+
+    def fit():
+        return ct.TRAL(solver="alternating", max_iter=15, tol=1e-7).fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+
+    a, b = fit(), fit()
+    # Documented guarantee: within the conic solver's tolerance (1e-8 gap), not bit for bit.
+    assert a.objective_ == pytest.approx(b.objective_, rel=1e-8)
+    assert np.allclose(a.V_ @ a.U_, b.V_ @ b.U_, rtol=1e-5, atol=1e-7)
