@@ -61,17 +61,17 @@ def test_gram_with_condition_number_1e12_gives_the_true_v_step(linear_solver):
 
 
 @pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
-def test_conic_solver_at_condition_number_1e12_reports_its_status_or_succeeds():
-    # Clarabel on this problem stops at 'optimal_inaccurate': an error naming it, never a silent value.
+def test_conic_solver_at_condition_number_1e12_names_its_inaccurate_status():
+    # Clarabel's V-step at λ = 0 on this Gram (cond 1e12) stops at 'optimal_inaccurate' during an
+    # alternating run: an error naming the status and the remedy, never a silently used value.
     X, Y, Z = conditioned(1e6)
-    U = np.random.default_rng(1).standard_normal((3, 2))
-    try:
-        V = ct.solve_v_step(X, Y, Z, U, SIZES, 0.1, 0.1, solver="clarabel")
-    except ct.SolverError as exc:
-        assert exc.status in ("optimal_inaccurate", "infeasible_inaccurate", "unbounded_inaccurate", "user_limit")
-        assert exc.status in str(exc) and "standardise" in str(exc)
-    else:
-        assert certify_v_step(V, U, X, Y, Z, SIZES, 0.1, 0.1, rtol=1e-6).ok
+    with pytest.raises(ct.SolverError) as err:
+        solve(ct.TRALProblem.from_arrays(X, Y, Z, SIZES, 0.0, 0.0), "alternating", max_iter=300)
+    assert err.value.solver == "clarabel" and err.value.status == "optimal_inaccurate"
+    assert "optimal_inaccurate" in str(err.value) and "standardise" in str(err.value)
+    # The same data through mm is solved, to a certified partial optimum.
+    res = solve(ct.TRALProblem.from_arrays(X, Y, Z, SIZES, 0.0, 0.0), "mm", max_iter=3000, tol=1e-12)
+    assert certify_partial(res.V, res.U, X, Y, Z, SIZES, 0.0, 0.0, rtol=1e-6).ok
 
 
 @pytest.mark.parametrize("solver", ["mm", "paper"])
