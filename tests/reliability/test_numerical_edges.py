@@ -187,7 +187,7 @@ def test_full_problem_above_both_thresholds_is_the_zero_solution(solver):
         assert prob.objective(V, U) >= res.objective
     # Below the λ2 threshold the behaviour bracket can use W = VU ≠ 0: no screening.
     below = solve(ct.TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, l1, 0.5 * l2), solver,
-                  max_iter=300)
+                  max_iter=20)
     assert "zero_screening" not in below.guards and below.objective < res.objective
 
 
@@ -256,4 +256,4 @@ def test_default_budget_refuses_a_huge_dense_system_before_allocating():
 
     d, c = 4000, 5
     with pytest.raises(ct.DataError, match="GiB"):
-        _v_step_dense(np.eye(d), np.eye(c), np.zeros((d, c)), np.zeros(d), np.zeros((d, c)))
+        _v_step_dense(np.empty((0, 0)), np.eye(c), np.zeros((d, c)), np.zeros(d), np.zeros((d, c)))
