@@ -70,7 +70,12 @@ class TerrainDataset:
         n, d = X.shape
         Y = as_float_matrix(self.Y, "Y", allow_1d=True)
         check_rows(Y, n, "Y")
-        terrain = np.asarray(self.terrain)
+        try:
+            terrain = np.asarray(self.terrain)
+            if terrain.dtype.kind == "O" and not all(isinstance(t, str) for t in terrain.tolist()):
+                terrain = np.asarray(terrain.tolist())  # e.g. an object array of ints; checked below
+        except (TypeError, ValueError) as exc:
+            raise DataError(f"terrain must be a 1-D array of labels: {exc}") from None
         if terrain.ndim != 1 or terrain.shape[0] != n:
             raise DataError(f"terrain must have shape ({n},), got {terrain.shape}")
         if isinstance(self.terrain_names, str | bytes):
@@ -82,7 +87,7 @@ class TerrainDataset:
             # Labels given by name are stored as indices into terrain_names (the one label
             # rule of the package: a name is a label, and its class is its position).
             index = {name: i for i, name in enumerate(names)}
-            unknown = sorted({str(t) for t in terrain.tolist() if not isinstance(t, str) or t not in index})
+            unknown = sorted({repr(t) for t in terrain.tolist() if not (isinstance(t, str) and t in index)})
             if unknown:
                 raise DataError(f"terrain labels {unknown[:5]} are not in terrain_names {list(names)}")
             terrain = np.array([index[t] for t in terrain.tolist()], dtype=np.int64)

@@ -221,3 +221,19 @@ def test_bad_modality_partitions_are_refused(inst, sizes, message):
 def test_bad_lambdas_are_refused(inst, lam):
     with pytest.raises(ct.DataError, match="lam1"):
         ct.TRAL(lam1=lam).fit(inst.X, inst.Y, inst.terrain, inst.modality_sizes)
+
+
+def _ragged(n: int) -> np.ndarray:
+    a = np.empty(n, dtype=object)
+    a[:] = [[1], [2]] + [0] * (n - 2)
+    return a
+
+
+@pytest.mark.parametrize("terrain", [
+    lambda n: _ragged(n), lambda n: np.zeros(n) + 0.5, lambda n: np.arange(n)[:, None], lambda n: ["lava"] * n,
+    lambda n: np.array([None] * n, dtype=object), lambda n: np.arange(n) - 1,
+], ids=["ragged", "fractional", "2-D", "unknown name", "None", "negative"])
+def test_hostile_terrain_arguments_of_a_dataset_are_refused(inst, terrain):
+    with pytest.raises(ct.DataError, match="terrain"):
+        ct.TerrainDataset(X=inst.X, Y=inst.Y, terrain=terrain(inst.n_samples), terrain_names=inst.terrain_names,
+                          modalities=inst.modalities)

@@ -171,3 +171,15 @@ def test_one_class_is_refused_by_the_estimator(inst):
     X, Y, _, _, sizes = inst
     with pytest.raises(ct.DataError, match="single class"):
         ct.TRAL().fit(X, Y, np.zeros(X.shape[0], dtype=int), sizes)
+
+
+@SETTINGS
+@given(labels=st.one_of(st.lists(st.text(max_size=4), min_size=1, max_size=30),
+                        st.lists(st.integers(-2**40, 2**40), min_size=1, max_size=30),
+                        st.lists(st.booleans(), min_size=1, max_size=30)))
+def test_label_encoding_round_trips_any_discrete_labels(labels):
+    from convexterrain._validation import encode_labels
+
+    classes, codes = encode_labels(labels, len(labels))
+    assert list(classes[codes]) == list(labels)
+    assert list(classes) == sorted(set(labels))
