@@ -34,8 +34,12 @@ def check_dense_budget(size: int, what: str, budget: float, hint: str) -> None:
     """
     need = 8.0 * size * size
     if need > budget:
-        raise DataError(f"{what} is a dense {size} x {size} system ({need / 2**30:.2f} GiB), above the memory budget "
-                        f"of {budget / 2**30:.2f} GiB; {hint}")
+        raise DataError(f"{what} is a dense {size} x {size} system ({_gib(need)}), above the memory budget of "
+                        f"{_gib(budget)}; {hint}")
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2**30:.2f} GiB" if nbytes >= 2**28 else f"{nbytes / 2**20:.3g} MiB"
 
 
 def check_guards(eps: float, ridge: float = 0.0) -> None:

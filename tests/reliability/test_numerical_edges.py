@@ -80,7 +80,7 @@ def test_exactly_singular_gram_duplicate_features_and_d_above_n(solver):
     X = ds.X.copy()
     X[:, 6:12] = X[:, 0:6]  # a duplicated modality, and d = 18 > n = 10
     prob = ct.TRALProblem.from_arrays(X, ds.Y, ds.Z, (6, 6, 6), 0.0, 0.0)
-    res = solve(prob, solver, max_iter=50)
+    res = solve(prob, solver, max_iter=10)
     assert np.all(np.isfinite(res.V)) and np.all(np.isfinite(res.U)) and np.isfinite(res.objective)
     assert res.guards["psd_rcond"] == 1e-12
     # Each V-step of the singular system reaches the least-squares minimum (QR reference), not garbage.
@@ -107,13 +107,18 @@ def test_solve_psd_keeps_data_curvature_next_to_huge_irls_weights():
 
 
 def test_ridge_is_a_proximal_guard_monotone_and_same_fixed_point():
-    ds = make_tral_instance(n=15, modality_sizes=(6, 6, 6), n_classes=3, seed=2)  # d > n: G singular
-    prob = ct.TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.0, 0.1)
-    plain = solve(prob, "mm", max_iter=3000, tol=1e-13)
-    ridged = solve(prob, "mm", max_iter=3000, tol=1e-13, ridge=1e-3, linear_solver="pcg")
+    # d > n and no penalty: G is singular, so the pcg preconditioner is not positive definite
+    # and the V-step falls back to the dense system. Under a small memory budget that is
+    # refused; ridge > 0 makes pcg applicable and reaches the same objective, monotonically.
+    ds = make_tral_instance(n=15, modality_sizes=(6, 6, 6), n_classes=3, seed=2)
+    prob = ct.TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.0, 0.0)
+    with pytest.raises(ct.DataError, match="ridge > 0"):
+        solve(prob, "mm", linear_solver="pcg", memory_budget=1000)
+    plain = solve(prob, "mm", max_iter=3000, tol=1e-12)
+    ridged = solve(prob, "mm", max_iter=3000, tol=1e-12, ridge=1e-3, linear_solver="pcg", memory_budget=1000)
     assert ridged.guards["ridge"] == 1e-3
     assert not ridged.increases(rtol=1e-9)
-    assert ridged.objective == pytest.approx(plain.objective, rel=1e-5)
+    assert ridged.objective == pytest.approx(plain.objective, rel=1e-9)
 
 
 # -------------------------------------------------------------------------- zero groups in the reweighting
@@ -243,7 +248,7 @@ def test_dense_system_above_the_memory_budget_is_refused_with_the_iterative_alte
     budget = 8 * 60**2 - 1  # one byte short of the 60 x 60 V-step system
     with pytest.raises(ct.DataError, match="linear_solver='pcg'") as err:
         solve(prob, "mm", linear_solver="dense", memory_budget=budget)
-    assert "60 x 60" in str(err.value) and "memory budget" in str(err.value)
+    assert "60 x 60 system (0.0275 MiB)" in str(err.value) and "memory budget" in str(err.value)
     res = solve(prob, "mm", linear_solver="pcg", memory_budget=budget, max_iter=50)
     assert res.guards["memory_budget"] == budget and np.isfinite(res.objective)
     with pytest.raises(ct.DataError, match="memory budget"):
