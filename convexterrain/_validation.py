@@ -55,6 +55,9 @@ def check_numeric_dtype(a: object, name: str) -> None:
     """
     if isinstance(a, str | bytes):
         raise DataError(f"{name} must be a numeric array, got {type(a).__name__}")
+    if hasattr(a, "toarray") and hasattr(a, "nnz"):  # scipy.sparse, without importing it here
+        raise DataError(f"{name} is a sparse matrix ({type(a).__name__}); the TRAL solvers are dense: pass "
+                        f"{name}.toarray()")
     try:
         raw = a if isinstance(a, np.ndarray) else np.asarray(a)
     except (TypeError, ValueError) as exc:  # ragged nesting and the like

@@ -14,6 +14,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+import scipy.sparse
 
 import convexterrain as ct
 from convexterrain import solvers
@@ -177,6 +178,7 @@ def _hostile_matrices(X: np.ndarray) -> dict[str, object]:
         "3-D": X[:, :, None],
         "empty": X[:0],
         "datetime": np.zeros(X.shape, dtype="datetime64[s]"),
+        "sparse": scipy.sparse.csr_matrix(X),
         "overflowing scale": X * 1e150,
         "underflowing scale": X * 1e-150,
     }

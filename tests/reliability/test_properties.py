@@ -183,3 +183,26 @@ def test_label_encoding_round_trips_any_discrete_labels(labels):
     classes, codes = encode_labels(labels, len(labels))
     assert list(classes[codes]) == list(labels)
     assert list(classes) == sorted(set(labels))
+
+
+def _any_array():
+    from hypothesis.extra import numpy as hnp
+
+    dtypes = st.one_of(hnp.scalar_dtypes(), hnp.unicode_string_dtypes(max_len=3), hnp.byte_string_dtypes(max_len=3))
+    return hnp.arrays(dtype=dtypes, shape=hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=6))
+
+
+@SETTINGS
+@given(X=_any_array(), Y=_any_array(), terrain=_any_array(), which=st.sampled_from(["X", "Y", "terrain"]))
+def test_arbitrary_arrays_give_a_fit_or_a_data_error(X, Y, terrain, which):
+    # One argument arbitrary (any dtype, shape, values), the others valid for it when possible.
+    n = X.shape[0] if which == "X" and X.ndim >= 1 else 6
+    args = {"X": np.random.default_rng(0).standard_normal((n, 3)), "Y": np.ones((n, 1)),
+            "terrain": np.arange(n) % 2}
+    args[which] = {"X": X, "Y": Y, "terrain": terrain}[which]
+    d = args["X"].shape[1] if args["X"].ndim == 2 else 3
+    try:
+        est = ct.TRAL(max_iter=3).fit(args["X"], args["Y"], args["terrain"], (d,))
+    except ct.DataError:
+        return
+    assert np.all(np.isfinite(est.predict(args["X"])))
