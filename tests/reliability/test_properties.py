@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import convexterrain as ct
 from convexterrain.solvers import solve
-from convexterrain.verification import certify_representation, certify_v_step
+from convexterrain.verification import certify_representation, certify_u_step, certify_v_step
 
 SETTINGS = settings(deadline=None, max_examples=25, suppress_health_check=[HealthCheck.too_slow])
 
@@ -145,6 +145,22 @@ def test_v_step_certificate_without_penalty_is_never_below_the_true_gap(inst, se
     true_gap = f(V) - f(V_opt)
     rep = certify_v_step(V, U, X, Y, Z, sizes, 0.0, 0.0)
     assert rep.bound >= true_gap - 1e-9 * max(1.0, f(V_opt)), (rep.bound, true_gap)
+
+
+@SETTINGS
+@given(inst=instances(), seed=st.integers(0, 1000))
+def test_u_step_certificate_without_penalty_is_never_below_the_true_gap(inst, seed):
+    # λ2 = 0: min_U ‖XVU − Y‖² is least squares in U, U* = (XV)⁺ Y.
+    X, Y, Z, _, sizes = inst
+    rng = np.random.default_rng(seed)
+    V = rng.standard_normal((X.shape[1], Z.shape[1]))
+    XV = X @ V
+    U_opt = np.linalg.lstsq(XV, Y, rcond=None)[0]
+    f_min = float(np.sum((XV @ U_opt - Y) ** 2))
+    U = U_opt + rng.standard_normal(U_opt.shape) / max(1.0, float(np.abs(XV).max()))
+    true_gap = float(np.sum((XV @ U - Y) ** 2)) - f_min
+    rep = certify_u_step(V, U, X, Y, sizes, 0.0)
+    assert rep.bound >= true_gap - 1e-9 * max(1.0, f_min), (rep.bound, true_gap)
 
 
 @SETTINGS
