@@ -79,7 +79,8 @@ def process_prediction(rp: np.ndarray, known: np.ndarray, *, dilation_radius: fl
     rp : ndarray (H, W)
         r_p on the planning grid G_e.
     known : ndarray of bool (H, W)
-        Cells that carry a prediction; the others neither spread nor receive the worst value.
+        Cells that carry a prediction. Only they spread their r_p; a cell without one still
+        receives the worst r_p within reach (a wheel of a rover centred there may be on it).
     dilation_radius : float
         Radius of the dilation disc in G_e cells: half the rover width (0.773 / 2 m) over the
         G_e cell size. A wheel may be anywhere within that distance of the rover centre,
