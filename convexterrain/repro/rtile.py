@@ -26,6 +26,7 @@ from tqdm import tqdm
 
 from .._io import atomic_write
 from ..features.rover import angular_acceleration
+from ..planning.costs import RunningMidrange
 from ..report import format_table
 from ..sim.rover import INDOOR, OUTDOOR, Rover
 from ..sim.rover_world import RoverWorld
@@ -68,7 +69,7 @@ TEST3_PRIOR = ((0.0, -4.0), (3.0, -4.0))  # a few metres on concrete, away from 
 TEST3_AREA = (-1.0, 11.0, -2.5, 3.5)
 #: Test 4 layout: part 1 (learning) along y = −5 from asphalt onto grass at x = 5; part 2 along
 #: y = 0 to a goal 8 m ahead, with grass beside the straight path.
-TEST4_PATCHES = [("grass", (5.0, 12.0, -8.0, -2.0)), ("grass", (-1.0, 9.5, 1.0, 5.0))]
+TEST4_PATCHES = [("grass", (5.0, 12.0, -8.0, -2.0)), ("grass", (-1.0, 9.5, 0.6, 5.0))]
 TEST4_PART1 = [(5.0, -5.0), (10.0, -5.0)]
 TEST4_GOAL = (8.0, 0.0)
 TEST4_AREA = (-1.5, 9.5, -2.5, 4.0)
@@ -137,12 +138,16 @@ def _drive(agent: Agent, waypoints, speed: float, learn: bool) -> list[tuple[int
 def run_test3(rep: int, seed: int, rtile: bool) -> dict:
     world = RoverWorld("concrete", TEST3_PATCHES, seed=seed + 3)
     model = make_model()
+    # M^m of Eq. (28) runs over all RTI experienced since the beginning of the test, the prior
+    # drive (Test 3) or the learning part (Test 4) included.
+    midrange = RunningMidrange()
     if rtile:  # the prior: a few metres on concrete
-        prior = Agent(model, Rover(world, (*TEST3_PRIOR[0], 0.0), seed=seed + 7 * rep + 1, noise=INDOOR))
+        prior = Agent(model, Rover(world, (*TEST3_PRIOR[0], 0.0), seed=seed + 7 * rep + 1, noise=INDOOR),
+                      midrange=midrange)
         prior.go_to(TEST3_PRIOR[1], speed=0.06)
         prior.learn()
     rover = Rover(world, (0.0, 0.0, 0.0), seed=seed + 7 * rep + 2, noise=INDOOR)
-    agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile)
+    agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile, midrange=midrange)
     sections = _drive(agent, TEST3_WAYPOINTS, 0.06, learn=rtile)
     return _result(agent, sections)
 
@@ -150,11 +155,13 @@ def run_test3(rep: int, seed: int, rtile: bool) -> dict:
 def run_test4(rep: int, seed: int, rtile: bool) -> dict:
     world = RoverWorld("asphalt", TEST4_PATCHES, seed=seed + 4)
     model = make_model()
+    midrange = RunningMidrange()
     if rtile:  # part 1: learn asphalt and grass without a prior
-        part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=seed + 7 * rep + 3, noise=OUTDOOR))
+        part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=seed + 7 * rep + 3, noise=OUTDOOR),
+                      midrange=midrange)
         _drive(part1, TEST4_PART1, 0.06, learn=True)
     rover = Rover(world, (0.0, 0.0, 0.0), seed=seed + 7 * rep + 4, noise=OUTDOOR)
-    agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile)
+    agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile, midrange=midrange)
     sections = _drive(agent, [TEST4_GOAL], 0.06, learn=rtile)
     return _result(agent, sections)
 
