@@ -80,7 +80,7 @@ class LearningGrid:
         for stream indices t0 ≤ i < t1. The caller computes the local features of that
         segment and hands them to :meth:`add_local`.
         """
-        cells = [tuple(c) for c in self.cell_of(wheel_xy)]
+        cells = [(int(c[0]), int(c[1])) for c in self.cell_of(wheel_xy)]
         if not self._wheel_cell:
             self._wheel_cell = list(cells)
             self._wheel_t0 = [t] * len(cells)
