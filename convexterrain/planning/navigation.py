@@ -15,13 +15,14 @@ c·√(1 + s²) + T(a) − s·d over the edge parameter s ∈ [0, 1] gives
 * d ≥ c/√2:         T = T(b) + c·√2              (leave diagonally towards b),
 * otherwise:        T = T(a) + √(c² − d²).
 
-In every case T − T(a) ≥ c/√2 and T − T(b) ≥ c for the vertices that are used, so a cell
-depends only on cells whose value is smaller by at least δ = c_min/√2. The march uses that:
-instead of a heap that accepts one cell at a time, it accepts at once every cell of the
-narrow band whose tentative value is below (band minimum + δ) — exactly the cells that a
-heap-based fast marching would accept next, without their order mattering (Tsitsiklis'
-bucket argument). Each step is a handful of vectorised numpy operations on the band, so a
-1000 × 1000 grid takes a few thousand steps, not a million heap operations.
+In every case T − T(a) ≥ c/√2 and T − T(b) ≥ c for the vertices that are used, so a cell x
+depends only on cells whose value is smaller than its own by at least c(x)/√2. The march
+uses that: instead of a heap that accepts one cell at a time, it accepts at once every cell
+x of the narrow band whose tentative value is below m + c(x)/√2, m the band minimum. Those
+cells are final: their parents lie below m, hence were accepted, and every cell not yet
+accepted has a value of at least m (Tsitsiklis' bucket argument, with a per-cell bucket
+width). Each step is a handful of vectorised numpy operations on the band, so a
+1000 × 1000 grid takes about two thousand steps, not a million heap operations.
 
 The cost of the path segment inside a cell is the cost of the cell being left (the
 "slowness" of fast marching, node-centred as in E*). The cost of the goal cell is not used.
@@ -135,7 +136,7 @@ def _march(Tt: np.ndarray, Ta: np.ndarray, cost: np.ndarray, free: np.ndarray, b
     solution in incremental replanning); cells not yet settled are inf there. Returns the
     flat indices of the cells settled by this march. Both arrays are updated in place.
     """
-    delta = float(np.min(cost[free])) / _SQRT2 * (1.0 - 1e-9) if free.any() else 0.0
+    width = cost / _SQRT2 * (1.0 - 1e-9)  # per-cell bucket width; the factor absorbs rounding
     pos = np.empty(Tt.shape, dtype=np.intp)
     final = np.zeros(Tt.shape, dtype=bool)
     inband = np.zeros(Tt.shape, dtype=bool)
@@ -147,7 +148,7 @@ def _march(Tt: np.ndarray, Ta: np.ndarray, cost: np.ndarray, free: np.ndarray, b
         m = vals.min()
         if not np.isfinite(m):
             break
-        take = vals < m + delta
+        take = vals < m + width[band]
         new = band[take]
         band = band[~take]
         inband[new] = False

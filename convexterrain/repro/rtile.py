@@ -135,6 +135,14 @@ def _drive(agent: Agent, waypoints, speed: float, learn: bool) -> list[tuple[int
     return sections
 
 
+def start_pose(rep: int, seed: int) -> tuple[float, float, float]:
+    """Start of repetition ``rep``: the rover is put down by hand, within a few cm and a degree
+    of (0, 0, 0); the default and the RTILE run of a repetition start from the same pose."""
+    rng = np.random.default_rng([seed, rep, 5])
+    dx, dy = 0.02 * rng.standard_normal(2)
+    return float(dx), float(dy), float(np.radians(1.0) * rng.standard_normal())
+
+
 def run_test3(rep: int, seed: int, rtile: bool) -> dict:
     world = RoverWorld("concrete", TEST3_PATCHES, seed=seed + 3)
     model = make_model()
@@ -146,7 +154,7 @@ def run_test3(rep: int, seed: int, rtile: bool) -> dict:
                       midrange=midrange)
         prior.go_to(TEST3_PRIOR[1], speed=0.06)
         prior.learn()
-    rover = Rover(world, (0.0, 0.0, 0.0), seed=seed + 7 * rep + 2, noise=INDOOR)
+    rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 2, noise=INDOOR)
     agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile, midrange=midrange)
     sections = _drive(agent, TEST3_WAYPOINTS, 0.06, learn=rtile)
     return _result(agent, sections)
@@ -160,7 +168,7 @@ def run_test4(rep: int, seed: int, rtile: bool) -> dict:
         part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=seed + 7 * rep + 3, noise=OUTDOOR),
                       midrange=midrange)
         _drive(part1, TEST4_PART1, 0.06, learn=True)
-    rover = Rover(world, (0.0, 0.0, 0.0), seed=seed + 7 * rep + 4, noise=OUTDOOR)
+    rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 4, noise=OUTDOOR)
     agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile, midrange=midrange)
     sections = _drive(agent, [TEST4_GOAL], 0.06, learn=rtile)
     return _result(agent, sections)
@@ -355,14 +363,15 @@ def run(args: argparse.Namespace) -> int:
             res[test][kind].append(fn(what, args.seed, kind == "rtile"))
     summary = summarise(res)
     res["summary"] = summary
-    res["paper"] = {"table3": PAPER_TABLE3, "table4": PAPER_TABLE4, "table5": PAPER_TABLE5}
+    paper = {"table3": PAPER_TABLE3, "table4": PAPER_TABLE4, "table5": PAPER_TABLE5}
+    atomic_write(out / "paper_numbers.json", lambda fh: json.dump(paper, fh, indent=1), binary=False)
     results_path = out / "results.json"
     atomic_write(results_path, lambda fh: json.dump(res, fh), binary=False)
     text = tables_text(res, summary)
     atomic_write(out / "tables.txt", lambda fh: fh.write(text + "\n"), binary=False)
     figs = draw_figures(results_path, out)
     manifest = _manifest(args, time.perf_counter() - t0)
-    manifest["files"] = ["results.json", "tables.txt"] + [f.name for f in figs]
+    manifest["files"] = ["results.json", "tables.txt", "paper_numbers.json"] + [f.name for f in figs]
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=2), binary=False)
     print(text)
     print(f"wrote {results_path}, {out / 'tables.txt'}, {len(figs)} figures and {out / 'manifest.json'}")

@@ -201,7 +201,7 @@ def test_learning_grid_forms_samples_as_in_sec_3_4():
     for t, x in enumerate(np.arange(0.05, 1.33, 0.05)):
         ended += g.wheel_update(np.array([[x, 0.1]]), t)
     assert [e[1] for e in ended] == [(0, 0), (1, 0), (2, 0)]
-    for w, cell, t0, t1 in ended:
+    for _w, cell, t0, t1 in ended:
         g.add_local(cell, "softness", [float(cell[0]), float(t1 - t0)])
     g.add_local((7, 7), "softness", [9.0, 9.0])  # felt but never seen: no sample
     cells, s = g.harvest(position=(1.3, 0.1), heading=0.0, behind=0.5)
