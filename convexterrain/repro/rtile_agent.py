@@ -58,6 +58,21 @@ def _unique_rows(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([uk // span + lo[0], uk % span + lo[1]], axis=1), inv.ravel()
 
 
+def transition_cells(classes: np.ndarray) -> np.ndarray:
+    """G_l cells of the unknown class 0 whose 4-neighbours hold two different known classes (Sec. 3.6).
+
+    ``classes`` is the remote class of each G_l cell of one image, −1 where not seen.
+    Returns (n, 2) cell indices; these cells are predicted at the resolution of G_e.
+    """
+    c = np.pad(np.asarray(classes), 1, constant_values=-1)
+    nb = np.stack([c[:-2, 1:-1], c[2:, 1:-1], c[1:-1, :-2], c[1:-1, 2:]])
+    known = nb > 0
+    big = np.where(known, nb, np.iinfo(nb.dtype).max).min(axis=0)
+    small = np.where(known, nb, -1).max(axis=0)
+    two = known.any(axis=0) & (big != small)
+    return np.argwhere((c[1:-1, 1:-1] == 0) & two)
+
+
 def make_model(n_new: int = N_NEW) -> RTILE:
     """The three subspaces of Sec. 3.4: appearance (remote), softness and bumpiness (local)."""
     return RTILE([Subspace("appearance", BOUNDS["appearance"], kind="remote", n_new=n_new),
@@ -246,22 +261,13 @@ class Agent:
         known_e = np.kron(known_l, np.ones((LAMBDA_LE, LAMBDA_LE), dtype=bool))
         # Dual resolution: an unknown cell between two different known classes is split into
         # its G_e sub-patches, each classified and predicted on its own.
-        trans = []
-        for (a, b), k in zip(rel, k_r):
-            if k != 0:
-                continue
-            nb = {int(cls_l[a + da, b + db]) for da, db in ((-1, 0), (1, 0), (0, -1), (0, 1))
-                  if 0 <= a + da < area.shape_l[0] and 0 <= b + db < area.shape_l[1]}
-            nb.discard(-1)
-            nb.discard(0)
-            if len(nb) >= 2:
-                trans.append((a, b))
-        if trans:
+        trans = transition_cells(cls_l)
+        if len(trans):
             rc = np.full((len(pts), 2), -1)
             rc[ok] = np.floor(area.to_e(pts[ok]) + 0.5).astype(int)
             sub_l = rc // LAMBDA_LE
             want = np.zeros(area.shape_l, dtype=bool)
-            want[tuple(np.array(trans).T)] = True
+            want[trans[:, 0], trans[:, 1]] = True
             inl = ok & (rc[:, 0] >= 0) & (rc[:, 0] < area.shape_e[0]) & (rc[:, 1] >= 0) & (rc[:, 1] < area.shape_e[1])
             sel = np.flatnonzero(inl)
             sel = sel[want[sub_l[sel, 0], sub_l[sel, 1]]]

@@ -37,3 +37,29 @@ def test_quick_reproduction_writes_tables_figures_and_manifest(tmp_path, capsys)
             assert all(s["M_dist"] > 3 and s["M_soft"] > 0 for s in r["sections"])
     man = json.loads((out / "manifest.json").read_text())
     assert man["quick"] and man["seed"] == 0 and "numpy" in man["versions"]
+
+
+def test_transition_cells_of_the_dual_resolution():
+    from convexterrain.repro.rtile_agent import transition_cells
+
+    cls = np.array([[1, 1, 2, 2],
+                    [1, 0, 2, -1],
+                    [1, 0, 1, 1],
+                    [0, -1, -1, 0]])
+    got = {tuple(c) for c in transition_cells(cls)}
+    # (1, 1): neighbours 1 and 2; (2, 1): 0, 1 only -> not; (3, 0): 1 only -> not
+    assert got == {(1, 1)}
+
+
+def test_the_learner_reads_sensors_not_the_world():
+    import ast
+    from pathlib import Path
+
+    import convexterrain.baselines.rtile as rtile_pkg
+    import convexterrain.repro.rtile_agent as agent_mod
+
+    files = [Path(agent_mod.__file__)] + sorted(Path(rtile_pkg.__file__).parent.glob("*.py"))
+    for f in files:
+        tree = ast.parse(f.read_text())
+        names = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+        assert not names & {"world", "terrain_id", "terrains", "reflectance", "ground"}, f.name
