@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from .._io import atomic_write
 from ..features.rover import angular_acceleration
-from ..planning.costs import RunningMidrange
+from ..planning.costs import EPSILON, LAMBDA_LE, RunningMidrange
 from ..report import format_table
 from ..sim.rover import INDOOR, OUTDOOR, Rover
 from ..sim.rover_world import RoverWorld
@@ -178,11 +178,11 @@ def _result(agent: Agent, sections) -> dict:
     rover = agent.rover
     out = {
         "sections": [dict(zip(("M_soft", "M_dist"), section_metrics(rover, lo, hi))) for lo, hi in sections],
-        "path": rover.streams.arrays()["pose"][::10, :2].tolist(),
+        "path": np.round(rover.streams.arrays()["pose"][::25, :2], 4).tolist(),  # every 0.5 s
     }
     if agent.predict:
-        out["prediction_map"] = agent.lam.tolist()  # Σ r_p per G_l cell (Figs. 19, 21)
-        out["speed_map"] = agent.r.tolist()  # E* propagation speeds r(c_e)
+        out["prediction_map"] = np.round(agent.lam, 6).tolist()  # Σ r_p per G_l cell (Figs. 19, 21)
+        out["speed_map"] = np.round(agent.r, 6).tolist()  # E* propagation speeds r(c_e)
         out["classes"] = {n: s.describe() for n, s in agent.model.subspaces.items()}
     return out
 
@@ -314,15 +314,15 @@ def _manifest(args: argparse.Namespace, seconds: float) -> dict:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             pass
-    try:
-        rev = (
-            subprocess.run(
-                ["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=Path(__file__).parent
-            ).stdout.strip()
-            or None
-        )
-    except (OSError, subprocess.SubprocessError):
-        rev = None
+    def git(*cmd: str) -> str | None:
+        try:
+            r = subprocess.run(["git", *cmd], capture_output=True, text=True, timeout=10, cwd=Path(__file__).parent)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return r.stdout.strip() if r.returncode == 0 else None
+
+    rev = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no")
     from .rtile_agent import BOUNDS, MIN_PIXELS, MIN_SEGMENT, MIN_SUBPIXELS, N_NEW, R0
 
     return {
@@ -331,17 +331,19 @@ def _manifest(args: argparse.Namespace, seconds: float) -> dict:
         "seed": args.seed,
         "reps": args.reps,
         "git_revision": rev,
+        "git_dirty": bool(status) if status is not None else None,
         "versions": versions,
         "seconds": round(seconds, 1),
         "parameters": {
             "bounds": BOUNDS,
+            "uniform_density": {n: sub.uniform_density for n, sub in make_model().subspaces.items()},
             "n_new": N_NEW,
             "min_pixels": MIN_PIXELS,
             "min_subpixels": MIN_SUBPIXELS,
             "min_segment": MIN_SEGMENT,
             "r0": R0,
-            "epsilon": 0.05,
-            "lambda_le": 5,
+            "epsilon": EPSILON,
+            "lambda_le": LAMBDA_LE,
         },
     }
 

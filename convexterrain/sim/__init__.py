@@ -24,15 +24,22 @@ Public API::
 
     TERRAINS                      # name -> TerrainParams (concrete, grass, mud, pebble, rock)
     simulate_run(terrain, seed, duration=None, width=640, height=480, keep_frames=None) -> Run
+    RoverWorld(background, patches, seed), Rover(world, pose)   # the RTILE rover (rover_world.py, rover.py)
 """
 
 from .camera import Frame
+from .rover import Rover, RoverGeometry
+from .rover_world import ROVER_TERRAINS, RoverWorld
 from .run import Run, simulate_run
 from .terrain import TERRAINS, MixedTerrain, TerrainParams, mix
 
 __all__ = [
     "Frame",
     "MixedTerrain",
+    "ROVER_TERRAINS",
+    "Rover",
+    "RoverGeometry",
+    "RoverWorld",
     "Run",
     "TERRAINS",
     "TerrainParams",

@@ -137,6 +137,11 @@ class Subspace:
 
         k̃ = argmax_{j ≥ 1} P(F | K = j); the sample is of class k̃ if P(F | K = k̃) > U,
         else of the unknown class 0.
+
+        Eq. (12) prints P(K = k̃ | F = f) > U, a probability against a density. It is read
+        as the maximum-likelihood decision between class k̃ and class 0, whose likelihood is
+        U (Eq. 11): the text says the rule uses "the maximum likelihood", and it makes the
+        decision independent of how many classes exist.
         """
         ll = self.log_likelihood(F)
         if self.n_classes == 0:
