@@ -89,17 +89,23 @@ class _Stencil:
         return (r + 1) * self.wp + (c + 1)
 
 
+def _update(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Triangle update from the axial value a and the diagonal value b, cost c (module docstring).
+
+    The three cases in one expression: clamping a to at most b + c/√2 turns the diagonal case
+    into the boundary of the interior one, and d = max(a − b, 0) turns the straight case into
+    d = 0. Infinite vertices need no special case: a = inf gives b + c·√2, b = inf gives
+    a + c; both inf give nan, which the callers drop.
+    """
+    with np.errstate(invalid="ignore"):
+        ac = np.minimum(a, b + c / _SQRT2)
+        d = np.maximum(ac - b, 0.0)
+        return ac + np.sqrt(c * c - d * d)
+
+
 def _triangle_values(idx: np.ndarray, Ta: np.ndarray, cost: np.ndarray, st: _Stencil) -> np.ndarray:
     """The eight triangle updates of cells ``idx`` from the values ``Ta``, shape (n, 8)."""
-    a = Ta[idx[:, None] + st.axial]
-    b = Ta[idx[:, None] + st.diag]
-    c = cost[idx][:, None]
-    with np.errstate(invalid="ignore"):
-        d = a - b  # inf - inf is nan: both vertices unknown, result inf below
-        straight = a + c
-        diagonal = b + c * _SQRT2
-        inside = a + np.sqrt(np.maximum(c * c - d * d, 0.0))
-        out = np.where(d <= 0, straight, np.where(d >= c / _SQRT2, diagonal, inside))
+    out = _update(Ta[idx[:, None] + st.axial], Ta[idx[:, None] + st.diag], cost[idx][:, None])
     return np.where(np.isnan(out), np.inf, out)
 
 
@@ -109,15 +115,10 @@ def _cell_values(idx: np.ndarray, Ta: np.ndarray, cost: np.ndarray, st: _Stencil
     A triangle update is non-decreasing in each of its two vertex values, so for each axial
     neighbour only the smaller of its two adjacent diagonals can give the minimum.
     """
-    v = Ta[idx[:, None] + st.ring]  # N, S, W, E, NW, NE, SW, SE
-    a = v[:, :4]
-    b = np.minimum(v[:, [4, 6, 4, 5]], v[:, [5, 7, 6, 7]])
-    c = cost[idx][:, None]
-    with np.errstate(invalid="ignore"):
-        d = a - b
-        out = np.where(d <= 0, a + c, np.where(d >= c / _SQRT2, b + c * _SQRT2,
-                                               a + np.sqrt(np.maximum(c * c - d * d, 0.0))))
-    out = np.fmin.reduce(out, axis=1)  # fmin skips the nan of a triangle whose vertices are both inf
+    base = idx[:, None]
+    a = Ta[base + st.axial[::2]]  # N, S, W, E
+    b = np.minimum(Ta[base + st.diag[::2]], Ta[base + st.diag[1::2]])
+    out = np.fmin.reduce(_update(a, b, cost[idx][:, None]), axis=1)  # fmin skips nan (both vertices inf)
     return np.where(np.isnan(out), np.inf, out)
 
 
