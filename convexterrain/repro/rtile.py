@@ -78,6 +78,8 @@ TEST4_AREA = (-1.5, 9.5, -2.5, 4.0)
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="base seed of worlds and sensor noise")
     p.add_argument("--reps", type=int, default=None, help="repetitions of Tests 3 and 4 (default 5, 1 with --quick)")
+    p.add_argument("--inference", choices=("peaked", "exact", "pessimistic"), default="peaked",
+                   help="prediction of the softness ahead: Eq. (10) (the paper's), Eq. (7), or pessimistic")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -143,7 +145,7 @@ def start_pose(rep: int, seed: int) -> tuple[float, float, float]:
     return float(dx), float(dy), float(np.radians(1.0) * rng.standard_normal())
 
 
-def run_test3(rep: int, seed: int, rtile: bool) -> dict:
+def run_test3(rep: int, seed: int, rtile: bool, inference: str = "peaked") -> dict:
     world = RoverWorld("concrete", TEST3_PATCHES, seed=seed + 3)
     model = make_model()
     # M^m of Eq. (28) runs over all RTI experienced since the beginning of the test, the prior
@@ -155,12 +157,12 @@ def run_test3(rep: int, seed: int, rtile: bool) -> dict:
         prior.go_to(TEST3_PRIOR[1], speed=0.06)
         prior.learn()
     rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 2, noise=INDOOR)
-    agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile, midrange=midrange)
+    agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile, midrange=midrange, inference=inference)
     sections = _drive(agent, TEST3_WAYPOINTS, 0.06, learn=rtile)
     return _result(agent, sections)
 
 
-def run_test4(rep: int, seed: int, rtile: bool) -> dict:
+def run_test4(rep: int, seed: int, rtile: bool, inference: str = "peaked") -> dict:
     world = RoverWorld("asphalt", TEST4_PATCHES, seed=seed + 4)
     model = make_model()
     midrange = RunningMidrange()
@@ -169,7 +171,7 @@ def run_test4(rep: int, seed: int, rtile: bool) -> dict:
                       midrange=midrange)
         _drive(part1, TEST4_PART1, 0.06, learn=True)
     rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 4, noise=OUTDOOR)
-    agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile, midrange=midrange)
+    agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile, midrange=midrange, inference=inference)
     sections = _drive(agent, [TEST4_GOAL], 0.06, learn=rtile)
     return _result(agent, sections)
 
@@ -329,6 +331,7 @@ def _manifest(args: argparse.Namespace, seconds: float) -> dict:
         "reproduction": "rtile",
         "quick": bool(args.quick),
         "seed": args.seed,
+        "inference": args.inference,
         "reps": args.reps,
         "git_revision": rev,
         "git_dirty": bool(status) if status is not None else None,
@@ -362,7 +365,7 @@ def run(args: argparse.Namespace) -> int:
             res["test1"].append(run_test1(what, args.seed))
         else:
             fn = run_test3 if test == "test3" else run_test4
-            res[test][kind].append(fn(what, args.seed, kind == "rtile"))
+            res[test][kind].append(fn(what, args.seed, kind == "rtile", args.inference))
     summary = summarise(res)
     res["summary"] = summary
     paper = {"table3": PAPER_TABLE3, "table4": PAPER_TABLE4, "table5": PAPER_TABLE5}

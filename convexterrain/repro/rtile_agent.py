@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..baselines.rtile import CELL_SIZE, RTILE, LearningGrid, Subspace
+from ..errors import DataError
 from ..features.rover import angular_acceleration, bumpiness, lowpass, patch_appearance, softness, suspension_signal
 from ..planning import IncrementalNavigation, trace
 from ..planning.costs import (
@@ -153,23 +154,29 @@ class Agent:
         Planning area; without it the agent does not plan (straight traces: the default).
     predict : bool
         Use predictions to adjust E* (Sec. 3.5); False for the learning-only Test 1.
+    midrange : RunningMidrange, optional
+        M^m of Eq. (28), shared with the drives before this one in the same test.
+    inference : {"peaked", "exact", "pessimistic"}
+        Eq. (10) as in the paper's experiments (Sec. 3.5.2), Eq. (7), or the worst softness
+        class reachable from the appearance class (Sec. 2.4).
     """
 
     def __init__(self, model: RTILE, rover: Rover, area: Area | None = None, predict: bool = True,
-                 midrange: RunningMidrange | None = None):
+                 midrange: RunningMidrange | None = None, inference: str = "peaked"):
         self.model, self.rover, self.area, self.predict = model, rover, area, predict and area is not None
         self.grid = LearningGrid("appearance", ("softness", "bumpiness"))
         self.batch: list[dict[str, np.ndarray]] = []
         self.midrange = midrange or RunningMidrange()
+        if inference not in ("peaked", "exact", "pessimistic"):
+            raise DataError(f"inference must be 'peaked', 'exact' or 'pessimistic', got {inference!r}")
+        self.inference = inference
         self._done = 0  # stream samples already handed to the grid
         self._buf = {k: _Buffer() for k in ("euler", "mr", "wheels", "pose", "tau")}  # tau: Eq. (24), (left, right)
         self._chunks = 0
         self._tau_last: np.ndarray | None = None
         self._last_image_at: np.ndarray | None = None
-        self.images = 0
         if area is not None:
             self.r = np.full(area.shape_e, R0)
-            self.seen = np.zeros(area.shape_l, dtype=bool)
             self.lam = np.zeros(area.shape_l)  # sum of the rewards of each G_l cell (Fig. 19)
         self.nav: IncrementalNavigation | None = None
 
@@ -203,8 +210,8 @@ class Agent:
                 self.grid.add_local(cell, "softness", softness(alpha))
                 self.grid.add_local(cell, "bumpiness", bumpiness(tau_all[t0:t1, 0 if w < 3 else 1]))
         self._done = n
-        cells, samples = self.grid.harvest(pose[-1, :2], pose[-1, 2], behind=self.rover.geometry.middle_to_back
-                                           + CELL_SIZE)
+        # "behind the rover": the cell's centre more than the back wheels' offset plus a cell
+        _, samples = self.grid.harvest(pose[-1, :2], pose[-1, 2], behind=self.rover.geometry.middle_to_back + CELL_SIZE)
         self._add_samples(samples)
 
     def _add_samples(self, samples: dict[str, np.ndarray]) -> None:
@@ -226,7 +233,6 @@ class Agent:
     # -- remote features and prediction -----------------------------------------------------
     def take_image(self) -> None:
         img, pts = self.rover.take_image()
-        self.images += 1
         self._last_image_at = self.rover.pose[:2].copy()
         ok = np.isfinite(pts[:, 0])
         uniq, inv = _unique_rows(self.grid.cell_of(pts[ok]))
@@ -239,6 +245,9 @@ class Agent:
         if self.predict:
             self._predict(img, pts, ok, uniq[good], F[good])
 
+    def _predict_softness(self, F_r: np.ndarray) -> np.ndarray:
+        return self.model.predict(F_r, "softness", method=self.inference, metric=softness_metric, good="low")
+
     def _predict(self, img, pts, ok, cells, F) -> None:
         """Sec. 3.5.2–3.5.3 and the dual resolution of Sec. 3.6 for the cells of one image."""
         area = self.area
@@ -249,14 +258,13 @@ class Agent:
             return
         mid = self.midrange.value
         k_r = self.model.remote.classify(F)
-        m_pred = softness_metric(self.model.predict(F, "softness", method="peaked"))
+        m_pred = softness_metric(self._predict_softness(F))
         rp_l = np.full(area.shape_l, np.nan)
         known_l = np.zeros(area.shape_l, dtype=bool)
         cls_l = np.full(area.shape_l, -1)
         rp_l[rel[:, 0], rel[:, 1]] = predicted_cost(m_pred, mid)
         known_l[rel[:, 0], rel[:, 1]] = np.isfinite(m_pred)
         cls_l[rel[:, 0], rel[:, 1]] = k_r
-        self.seen[rel[:, 0], rel[:, 1]] = True
         rp_e = np.kron(np.where(known_l, rp_l, 0.0), np.ones((LAMBDA_LE, LAMBDA_LE)))
         known_e = np.kron(known_l, np.ones((LAMBDA_LE, LAMBDA_LE), dtype=bool))
         # Dual resolution: an unknown cell between two different known classes is split into
@@ -279,7 +287,7 @@ class Agent:
                 Fs, cnt = patch_appearance(img, labels.reshape(H, W), len(uniq), MIN_SUBPIXELS)
                 g = cnt >= MIN_SUBPIXELS
                 if g.any():
-                    ms = softness_metric(self.model.predict(Fs[g], "softness", method="peaked"))
+                    ms = softness_metric(self._predict_softness(Fs[g]))
                     u = uniq[g]
                     rp_e[u[:, 0], u[:, 1]] = predicted_cost(ms, mid)
                     known_e[u[:, 0], u[:, 1]] = np.isfinite(ms)
