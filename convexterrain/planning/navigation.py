@@ -137,27 +137,29 @@ def _march(Tt: np.ndarray, Ta: np.ndarray, cost: np.ndarray, free: np.ndarray, b
     solution in incremental replanning); cells not yet settled are inf there. Returns the
     flat indices of the cells settled by this march. Both arrays are updated in place.
     """
-    width = cost / _SQRT2 * (1.0 - 1e-9)  # per-cell bucket width; the factor absorbs rounding
+    # A band cell x is final once Tt(x) − c(x)/√2 < m; the key keeps that left side.
+    width = cost / _SQRT2 * (1.0 - 1e-9)  # the factor absorbs rounding
+    with np.errstate(invalid="ignore"):  # inf − inf on obstacles, whose key is never read
+        key = Tt - width
     pos = np.empty(Tt.shape, dtype=np.intp)
-    final = np.zeros(Tt.shape, dtype=bool)
+    open_ = free.copy()  # free and not yet final in this march
     inband = np.zeros(Tt.shape, dtype=bool)
     band = np.unique(band)
     inband[band] = True
     settled = []
     while band.size:
-        vals = Tt[band]
-        m = vals.min()
+        m = Tt[band].min()
         if not np.isfinite(m):
             break
-        take = vals < m + width[band]
+        take = key[band] < m
         new = band[take]
         band = band[~take]
         inband[new] = False
-        final[new] = True
+        open_[new] = False
         Ta[new] = Tt[new]
         settled.append(new)
         nb = (new[:, None] + st.ring).ravel()
-        nb = nb[free[nb] & ~final[nb]]
+        nb = nb[open_[nb]]
         if nb.size == 0:
             continue
         nb = _dedupe(nb, pos)
@@ -165,6 +167,7 @@ def _march(Tt: np.ndarray, Ta: np.ndarray, cost: np.ndarray, free: np.ndarray, b
         better = val < Tt[nb]
         nb, val = nb[better], val[better]
         Tt[nb] = val
+        key[nb] = val - width[nb]
         add = nb[~inband[nb]]
         inband[add] = True
         band = np.concatenate([band, add])
