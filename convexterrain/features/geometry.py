@@ -89,59 +89,136 @@ def elevation_map(points: object, config: FeatureConfig | None = None) -> Elevat
     if c.max_points is not None and pts.shape[0] > c.max_points:
         pts = pts[:: -(-pts.shape[0] // c.max_points)]  # ceil(N / max_points) stride
     nx, ny = c.grid_shape
-    fx = (pts[:, 0] - c.grid_x[0]) / c.grid_cell
-    fy = (pts[:, 1] - c.grid_y[0]) / c.grid_cell
-    inside = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
-    fx, fy, z = fx[inside], fy[inside], pts[inside, 2]
-    ix, iy = fx.astype(np.int64), fy.astype(np.int64)
-    cell = ix * ny + iy
-    ncell = nx * ny
-    # Local coordinates: offset from the cell centre, z from the mean of the cloud.
-    lx = (fx - ix - 0.5) * c.grid_cell
-    ly = (fy - iy - 0.5) * c.grid_cell
-    zref = float(z.mean()) if z.size else 0.0
-    lz = z - zref
-
-    def csum(w: np.ndarray | None = None) -> np.ndarray:
-        return np.bincount(cell, weights=w, minlength=ncell).astype(np.float64)
-
-    count = np.bincount(cell, minlength=ncell)
-    valid = count >= c.min_points
-    nv = int(valid.sum())
-    if nv == 0:
+    stats = cell_statistics(pts, (c.grid_x[0], c.grid_y[0]), c.grid_cell, (nx, ny), c.min_points)
+    if stats.cells.size == 0:
         raise DataError(f"no elevation-map cell has at least min_points = {c.min_points} points "
-                        f"({cell.size} of {pts.shape[0]} points fall in the grid x in {c.grid_x}, y in {c.grid_y}, "
-                        f"cells of {c.grid_cell} m)")
-    n = count[valid].astype(np.float64)
-    first = [csum(v)[valid] / n for v in (lx, ly, lz)]
-    second = {k: csum(a * b)[valid] / n for k, (a, b) in
-              {"xx": (lx, lx), "yy": (ly, ly), "zz": (lz, lz), "xy": (lx, ly), "xz": (lx, lz), "yz": (ly, lz)}.items()}
-    mx, my, mz = first
-    cov = np.empty((nv, 3, 3))
-    cov[:, 0, 0] = second["xx"] - mx * mx
-    cov[:, 1, 1] = second["yy"] - my * my
-    cov[:, 2, 2] = second["zz"] - mz * mz
-    cov[:, 0, 1] = cov[:, 1, 0] = second["xy"] - mx * my
-    cov[:, 0, 2] = cov[:, 2, 0] = second["xz"] - mx * mz
-    cov[:, 1, 2] = cov[:, 2, 1] = second["yz"] - my * mz
-    evals, evecs = np.linalg.eigh(cov)
-    normal = evecs[:, :, 0]
-    normal = normal * np.where(normal[:, 2:3] < 0, -1.0, 1.0)
+                        f"({stats.n_inside} of {pts.shape[0]} points fall in the grid x in {c.grid_x}, "
+                        f"y in {c.grid_y}, cells of {c.grid_cell} m)")
+    valid = np.zeros(nx * ny, dtype=bool)
+    valid[stats.cells] = True
 
     def grid(vals: np.ndarray, k: int | None = None) -> np.ndarray:
-        shape = (ncell,) if k is None else (ncell, k)
+        shape = (nx * ny,) if k is None else (nx * ny, k)
         full = np.full(shape, np.nan)
-        full[valid] = vals
+        full[stats.cells] = vals
         return full.reshape((nx, ny) if k is None else (nx, ny, k))
 
     return ElevationMap(
-        count=count.reshape(nx, ny),
-        elevation=grid(mz + zref),
-        variance=grid(np.maximum(cov[:, 2, 2], 0.0)),
-        roughness=grid(np.maximum(evals[:, 0], 0.0)),
-        normal=grid(normal, 3),
-        slope=grid(np.arccos(np.clip(normal[:, 2], 0.0, 1.0))),
+        count=stats.count_all.reshape(nx, ny),
+        elevation=grid(stats.mean[:, 2]),
+        variance=grid(stats.z_variance),
+        roughness=grid(stats.roughness),
+        normal=grid(stats.normal, 3),
+        slope=grid(stats.slope),
         valid=valid.reshape(nx, ny),
+    )
+
+
+@dataclass(frozen=True)
+class CellStatistics:
+    """Per-cell statistics of the points of a grid, for the cells with ``min_points`` or more.
+
+    Attributes
+    ----------
+    cells : ndarray of int (k,)
+        Flat indices (``i · ny + j``) of the kept cells, increasing.
+    count_all : ndarray of int (nx · ny,)
+        Points per cell, every cell.
+    count : ndarray of int (k,)
+    mean : ndarray (k, 3)
+        Mean point of the cell.
+    z_variance : ndarray (k,)
+        Variance of z (m²).
+    z_range : ndarray (k,)
+        Maximum absolute difference of z between two points of the cell (m).
+    roughness : ndarray (k,)
+        Smallest eigenvalue of the point covariance (m²).
+    normal : ndarray (k, 3)
+        Its eigenvector, oriented upwards.
+    slope : ndarray (k,)
+        Angle between the normal and gravity (radians).
+    value_mean, value_variance : ndarray (k,) or None
+        Mean and variance of the per-point ``values`` (e.g. lidar remission), if given.
+    n_inside : int
+        Points that fell inside the grid.
+    """
+
+    cells: np.ndarray
+    count_all: np.ndarray
+    count: np.ndarray
+    mean: np.ndarray
+    z_variance: np.ndarray
+    z_range: np.ndarray
+    roughness: np.ndarray
+    normal: np.ndarray
+    slope: np.ndarray
+    value_mean: np.ndarray | None
+    value_variance: np.ndarray | None
+    n_inside: int
+
+
+def cell_statistics(points: np.ndarray, origin: tuple[float, float], cell: float, shape: tuple[int, int],
+                    min_points: int, values: np.ndarray | None = None) -> CellStatistics:
+    """Grid ``points`` (N, 3) into ``shape`` cells of side ``cell`` from ``origin`` (PU paper Sec. IV-A).
+
+    The one gridding of the package: the TRAL elevation map and the PU lidar cell features
+    both call it. ``points`` must already be validated (finite, (N, 3)); points outside the
+    grid are dropped. Cells with fewer than ``min_points`` points are skipped, so that the
+    covariance, its eigenvalues and the normal are well defined (the PU paper uses five).
+    """
+    nx, ny = shape
+    fx = (points[:, 0] - origin[0]) / cell
+    fy = (points[:, 1] - origin[1]) / cell
+    inside = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
+    fx, fy, z = fx[inside], fy[inside], points[inside, 2]
+    ix, iy = fx.astype(np.int64), fy.astype(np.int64)
+    cell_of = ix * ny + iy
+    ncell = nx * ny
+    # Local coordinates: offset from the cell centre, z from the mean of the cloud, which
+    # keeps the one-pass moments below accurate far from the origin.
+    lx = (fx - ix - 0.5) * cell
+    ly = (fy - iy - 0.5) * cell
+    zref = float(z.mean()) if z.size else 0.0
+    lz = z - zref
+
+    count_all = np.bincount(cell_of, minlength=ncell)
+    valid = count_all >= min_points
+    cells = np.flatnonzero(valid)
+    pick = valid[cell_of]  # points of kept cells
+    cell_of, lx, ly, lz = cell_of[pick], lx[pick], ly[pick], lz[pick]
+
+    def csum(w: np.ndarray) -> np.ndarray:
+        return np.bincount(cell_of, weights=w, minlength=ncell)[cells]
+
+    n = count_all[cells].astype(np.float64)
+    mx, my, mz = (csum(v) / n for v in (lx, ly, lz))
+    cov = np.empty((cells.size, 3, 3))
+    cov[:, 0, 0] = csum(lx * lx) / n - mx * mx
+    cov[:, 1, 1] = csum(ly * ly) / n - my * my
+    cov[:, 2, 2] = csum(lz * lz) / n - mz * mz
+    cov[:, 0, 1] = cov[:, 1, 0] = csum(lx * ly) / n - mx * my
+    cov[:, 0, 2] = cov[:, 2, 0] = csum(lx * lz) / n - mx * mz
+    cov[:, 1, 2] = cov[:, 2, 1] = csum(ly * lz) / n - my * mz
+    evals, evecs = np.linalg.eigh(cov)
+    normal = evecs[:, :, 0]
+    normal = normal * np.where(normal[:, 2:3] < 0, -1.0, 1.0)
+    # max |z_a - z_b| within a cell = max - min: one sort by cell, then segment reductions.
+    order = np.argsort(cell_of, kind="stable")
+    starts = np.searchsorted(cell_of[order], cells)
+    zs = lz[order]
+    z_range = np.maximum.reduceat(zs, starts) - np.minimum.reduceat(zs, starts) if cells.size else np.zeros(0)
+    vm = vv = None
+    if values is not None:
+        val = np.asarray(values, dtype=np.float64)[inside][pick]
+        vm = csum(val) / n
+        vv = np.maximum(csum((val - vm[np.searchsorted(cells, cell_of)]) ** 2) / n, 0.0)
+    centre = np.column_stack([(cells // ny + 0.5) * cell + origin[0], (cells % ny + 0.5) * cell + origin[1]])
+    return CellStatistics(
+        cells=cells, count_all=count_all, count=count_all[cells],
+        mean=np.column_stack([centre[:, 0] + mx, centre[:, 1] + my, mz + zref]),
+        z_variance=np.maximum(cov[:, 2, 2], 0.0), z_range=z_range, roughness=np.maximum(evals[:, 0], 0.0),
+        normal=normal, slope=np.arccos(np.clip(normal[:, 2], 0.0, 1.0)),
+        value_mean=vm, value_variance=vv, n_inside=int(inside.sum()),
     )
 
 
