@@ -148,20 +148,18 @@ class LocalMap:
     labelled: np.ndarray
 
 
-def build_local_map(windows: list[tuple[np.ndarray, np.ndarray]], footprint: np.ndarray, vocabulary: Vocabulary,
-                    cell: float = 0.5, min_points: int = 5) -> LocalMap:
-    """One local map from its ``d_P`` windows ``[(points, remission), ...]`` and footprint cells."""
-    ij_all, w_all, win = [], [], []
-    for k, (pts, rem) in enumerate(windows):
-        if len(pts) < min_points:
-            continue
-        ij, f = lidar_cell_features(pts, rem, cell, min_points)
-        ij_all.append(ij)
-        w_all.append(vocabulary.words(f))
-        win.append(np.full(len(ij), k))
-    if not ij_all:
+def build_local_map(window_features: list[tuple[np.ndarray, np.ndarray]], footprint: np.ndarray,
+                    vocabulary: Vocabulary, names: tuple[str, ...] = PU_FEATURES) -> LocalMap:
+    """One local map from the ``(ij, features)`` of its ``d_P`` windows and its footprint cells.
+
+    ``window_features[k]`` is :func:`lidar_cell_features` of window ``k``'s points (columns
+    ``names``); each window adds one word to each cell it has a feature vector for.
+    """
+    parts = [(ij, vocabulary.words(f, names), np.full(len(ij), k))
+             for k, (ij, f) in enumerate(window_features) if len(ij)]
+    if not parts:
         raise DataError("no cell of the local map has enough points for a feature vector")
-    ij, words, win = np.concatenate(ij_all), np.concatenate(w_all), np.concatenate(win)
+    ij, words, win = (np.concatenate(a) for a in zip(*parts))
     cells, inv = np.unique(ij, axis=0, return_inverse=True)
     inv = inv.ravel()
     order = np.lexsort((win, inv))

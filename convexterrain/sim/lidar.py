@@ -162,7 +162,13 @@ def cast_scan(scene: Scene, origin: np.ndarray, elevations: np.ndarray, azimuths
         # Vegetation: where the optical depth crossed tau within the last step.
         inc = bz[aa, kk] * step / cb
         over = depth[bb, aa, kk] - tau[bb, aa, 0]
-        back = np.where(is_veg, np.clip(over / np.maximum(inc, 1e-12), 0.0, 1.0), back)
+        back_veg = np.clip(over / np.maximum(inc, 1e-12), 0.0, 1.0)
+        # The sampled optical depth is piecewise constant over a step: keep the return inside
+        # the layer (a descending ray entered it at most depth-below-top / drop-per-step back).
+        below_top = vz[aa, kk] - h[bb, aa, kk]
+        with np.errstate(divide="ignore"):
+            back_veg = np.where(tb < 0, np.minimum(back_veg, below_top / (step * -tb)), back_veg)
+        back = np.where(is_veg, back_veg, back)
         t_out[b0 + bb, aa] = (rho[aa, kk] - back * step) / cb
         kind_out[b0 + bb, aa] = np.where(is_veg, 2, np.where(side, 1, 0))
         p = pix[aa, kk]

@@ -55,6 +55,8 @@ class PUClassifier(ClassifierMixin, BaseEstimator):
                 raise DataError(f"local_map must have shape ({w.shape[0]},), got {g.shape}")
             _, first, inv = np.unique(g, return_index=True, return_inverse=True)
             groups = [np.flatnonzero(inv.ravel() == k) for k in np.argsort(first)]
+        if not np.any(w[y] >= 0):
+            raise DataError("no labelled cell has a word: positive examples (cells under the footprint) are needed")
         for idx in groups:
             self._learn_map(w[idx], y[idx])
         return self

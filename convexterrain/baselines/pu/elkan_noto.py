@@ -73,7 +73,7 @@ class ElkanNoto(PUClassifier):
         a_p = 1.0 / v if self.alpha_p is None else float(self.alpha_p)
         a_n = float(self.alpha_n)
         c_pd, c_ud = m.positive.sum(), m.unlabelled.sum()
-        p_l = c_pd / (c_pd + c_ud)
+        p_l = c_pd / (c_pd + c_ud) if c_pd + c_ud > 0 else 0.0
         like_l = (a_p + m.positive) / (a_p * v + c_pd) * p_l
         like_u = (a_n + m.unlabelled) / (a_n * v + c_ud) * (1 - p_l)
         return like_l / (like_l + like_u)
@@ -84,13 +84,16 @@ class ElkanNoto(PUClassifier):
         out = []
         for k, m in enumerate(self.models_):
             seen = (m.positive + m.unlabelled) > 0
-            out.append(float(self.label_proba(k)[seen].max()))
+            out.append(float(self.label_proba(k)[seen].max()) if seen.any() else 0.0)
         return out
 
     def trav_proba_words(self) -> np.ndarray:
         """P(trav | f) for every word (|V|,): min(g/c, 1 − ε) per model, maximum over models."""
         if "_tables" not in self.__dict__:
-            per_model = [np.minimum(self.label_proba(k) / c, 1 - self.eps) for k, c in enumerate(self.c_)]
+            # A model without positive words (a local map with an empty footprint started it)
+            # has c = 0 and says nothing is traversable.
+            per_model = [np.minimum(self.label_proba(k) / c, 1 - self.eps) if c > 0 else np.zeros(self.n_words_)
+                         for k, c in enumerate(self.c_)]
             self._tables = np.max(per_model, axis=0)
         return self._tables
 
@@ -100,5 +103,6 @@ class ElkanNoto(PUClassifier):
         l0 = float(logit(self.prior))
         n = (w >= 0).sum(axis=1)
         # Σ_i logodds(trav | f_i) − (n − 1) logodds(trav); a cell without words keeps the prior.
-        fused = padded_sum(logit(self.trav_proba_words()), w) - (n - 1) * l0
+        with np.errstate(divide="ignore"):  # P(trav | f) = 0 gives log-odds -inf: not traversable
+            fused = padded_sum(logit(self.trav_proba_words()), w) - (n - 1) * l0
         return expit(np.where(n > 0, fused, l0))

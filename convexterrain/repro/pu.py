@@ -1,0 +1,289 @@
+"""PU lidar traversability: Fig. 6 (Robot1, forest and campus), Table I (Robot2, campus), Figs. 4–5 maps.
+
+Protocol (PU paper Sec. V): each robot is driven by the operator over a training route on
+the campus; its local maps (d_M = 20 m, a feature vector per cell every d_P = 0.5 m, lidar
+range 20 m) train the PNB and POS classifiers sequentially, with terrain models. The
+classifiers, frozen, classify every cell of every local map of the evaluation tracks
+(Robot1: the forest track and a campus track; Robot2: a campus track); a cell is traversable
+iff P(trav | f_1..f_n) > 0.5. Precision, recall and specificity use the 8-neighbour
+false-positive rule, summed over the local maps of a track. Feature sets: Full, NoRe, NoRS.
+
+Outputs in ``--out``: ``results.json`` (every measure and count, the manifest), ``measures.csv``,
+``maps.npz`` (the traversability maps of Figs. 4–5), and from those files ``fig6.png``,
+``table1.md``, ``fig4_forest_robot1.png``, ``fig5_campus_robot2.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .._io import atomic_write
+from ..baselines import pu
+from ..features.lidar_cells import ABLATIONS, LocalMap, Vocabulary
+from ..metrics import precision_recall_specificity, traversability_counts
+from ..sim.lidar import Lidar
+from ..sim.lidar_robot import ROBOTS
+from ..sim.lidar_track import record_track
+from ..sim.lidar_worlds import campus_scene, forest_scene
+from ..verification.cli_support import versions
+from ..verification.reports import write_json_atomic, write_text_atomic
+from .pu_data import TrackMaps, stack_maps, track_maps
+
+#: robot -> (training route on the campus, [(evaluation track name, scene, route), ...]).
+EXPERIMENTS = {
+    "robot1": ("robot1_train", [("forest", "forest", "robot1_forest"), ("campus", "campus", "robot1_campus")]),
+    "robot2": ("robot2_train", [("campus", "campus", "robot2_campus")]),
+}
+CLASSIFIERS = {"PNB": pu.PositiveNaiveBayes, "POS": pu.ElkanNoto}
+PAPER_NUMBERS = Path(__file__).resolve().parents[2] / "paper_repro" / "pu" / "paper_numbers.json"
+
+PARAMS = {"cell": 0.5, "d_P": 0.5, "d_M": 20.0, "max_range": 20.0, "min_points": 5, "prior": 0.5, "alpha": 0.05,
+          "n_beams": 32, "n_azimuth": 1024, "max_length": None}
+QUICK = {"n_azimuth": 256, "max_length": 20.0}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, default=0, help="seed of the scenes and the lidar noise")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def _classify(model, lmap: LocalMap) -> np.ndarray:
+    return model.predict_proba(lmap.words) > 0.5
+
+
+def _grid(ij: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # The local map's cells on their bounding grid: (values grid, observed mask, origin).
+    lo = ij.min(axis=0)
+    shape = tuple(ij.max(axis=0) - lo + 1)
+    g = np.zeros(shape, dtype=values.dtype)
+    obs = np.zeros(shape, dtype=bool)
+    g[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = values
+    obs[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = True
+    return g, obs, lo
+
+
+def evaluate(model, ablation: str, test: TrackMaps) -> dict[str, int]:
+    """Counts summed over the local maps of ``test`` (each map's own grid for the 8-neighbour rule)."""
+    tot = {"tp": 0, "fp": 0, "tn": 0, "fn": 0, "ignored": 0}
+    for lmap, truth in zip(test.maps[ablation], test.truth):
+        pred, obs, _ = _grid(lmap.ij, _classify(model, lmap))
+        t, _, _ = _grid(lmap.ij, truth)
+        for k, v in traversability_counts(pred, t, obs).items():
+            tot[k] += v
+    return tot
+
+
+def _git_revision() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dict, dict]:
+    """Simulate, train and evaluate; returns (results, maps for the figures)."""
+    t0 = time.perf_counter()
+    lidar = Lidar(n_beams=params["n_beams"], n_azimuth=params["n_azimuth"], max_range=params["max_range"])
+    scenes = {"campus": campus_scene(seed), "forest": forest_scene(seed + 1)}
+    vocab = Vocabulary()
+    results: dict = {"experiments": {}}
+    figure_maps: dict[str, np.ndarray] = {}
+    jobs = [(r, route) for r, (train, tests) in EXPERIMENTS.items() for route in [train] + [t[2] for t in tests]]
+    tracks: dict[tuple[str, str], TrackMaps] = {}
+    stats: dict[str, dict] = {}
+    for k, (robot, route) in enumerate(tqdm(jobs, desc="tracks", disable=not progress)):
+        scene = scenes["forest" if "forest" in route else "campus"]
+        tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
+                          max_length=params["max_length"], seed=seed * 1000 + k, progress=progress)
+        tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
+        tracks[robot, route] = tm
+        stats[route] = {"length_m": float(tr.s[-1]), "windows": len(tr.s), "local_maps": len(tm.truth),
+                        "points": int(sum(len(p) for p in tr.points)),
+                        "cells_evaluated": int(sum(len(t) for t in tm.truth)),
+                        "traversable_fraction": float(np.mean(np.concatenate(tm.truth))),
+                        "labelled_cells": int(sum(m.labelled.sum() for m in tm.maps["Full"]))}
+        if tm.name in ("robot1_forest", "robot2_campus"):
+            lm = tm.maps["Full"][len(tm.truth) // 2]
+            truth = tm.truth[len(tm.truth) // 2]
+            figure_maps[f"{route}_ij"] = lm.ij
+            figure_maps[f"{route}_truth"] = truth
+            figure_maps[f"{route}_labelled"] = lm.labelled
+            lo, hi = lm.ij.min(axis=0), lm.ij.max(axis=0) + 1
+            c = int(round(params["cell"] / scene.res))
+            sl = (slice(lo[0] * c, hi[0] * c), slice(lo[1] * c, hi[1] * c))
+            figure_maps[f"{route}_aerial"] = np.stack([scene.ground_refl[sl], scene.veg[sl], scene.solid[sl]], -1)
+    for robot, (train, tests) in EXPERIMENTS.items():
+        tm = tracks[robot, train]
+        out = {}
+        for cname, cls in CLASSIFIERS.items():
+            for ablation in ABLATIONS:
+                words, labelled, group = stack_maps(tm.maps[ablation])
+                model = cls(prior=params["prior"], alpha=params["alpha"],
+                            n_words=vocab.select(ABLATIONS[ablation]).size).fit(words, labelled, local_map=group)
+                entry = {"terrain_models": model.n_models_, "assignments": model.assignments_, "tracks": {}}
+                total = {"tp": 0, "fp": 0, "tn": 0, "fn": 0, "ignored": 0}
+                for tname, _, route in tests:
+                    test = tracks[robot, route]
+                    cnt = evaluate(model, ablation, test)
+                    entry["tracks"][tname] = {**cnt, **precision_recall_specificity(cnt)}
+                    total = {k: total[k] + cnt[k] for k in total}
+                    if ablation == "Full" and f"{route}_ij" in figure_maps:
+                        mid = test.maps[ablation][len(test.truth) // 2]
+                        figure_maps[f"{route}_{cname}"] = model.predict_proba(mid.words)
+                entry["combined"] = {**total, **precision_recall_specificity(total)}
+                out[f"{cname}/{ablation}"] = entry
+        results["experiments"][robot] = {"train": train, "tests": [t[0] for t in tests], "results": out}
+    results["tracks"] = stats
+    results["manifest"] = {"command": "convexterrain reproduce pu", "seed": seed, "parameters": params,
+                           "vocabulary": {"names": vocab.names, "increments": list(vocab.increments),
+                                          "n_bins": list(vocab.n_bins), "size": vocab.size},
+                           "versions": versions(), "git_revision": _git_revision(),
+                           "wall_time_s": round(time.perf_counter() - t0, 1)}
+    return results, figure_maps
+
+
+def measures_csv(results: dict) -> str:
+    """One row per robot, classifier, feature set, track and measure."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["robot", "classifier", "features", "track", "precision", "recall", "specificity", "tp", "fp", "tn",
+                "fn", "ignored"])
+    for robot, exp in results["experiments"].items():
+        for key, entry in exp["results"].items():
+            cname, ablation = key.split("/")
+            rows = [*entry["tracks"].items()] + ([("combined", entry["combined"])] if len(entry["tracks"]) > 1 else [])
+            for tname, m in rows:
+                w.writerow([robot, cname, ablation, tname] + [f"{m[k]:.4f}" for k in ("precision", "recall",
+                                                                                       "specificity")]
+                           + [m[k] for k in ("tp", "fp", "tn", "fn", "ignored")])
+    return buf.getvalue()
+
+
+def _num(v: object) -> float:
+    # Undefined ratios (0/0) are stored as null / "nan" in the JSON.
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def table1_markdown(results: dict, paper: dict | None) -> str:
+    """Table I (Robot2, campus) as markdown, with the paper's values beside ours."""
+    res = results["experiments"]["robot2"]["results"]
+    lines = ["| Method | Measure | " + " | ".join(f"{a} (sim) | {a} (paper)" for a in ABLATIONS) + " |",
+             "|---|---|" + "---|---|" * len(ABLATIONS)]
+    for cname in CLASSIFIERS:
+        for measure in ("precision", "recall", "specificity"):
+            cells = []
+            for a in ABLATIONS:
+                ours = _num(res[f"{cname}/{a}"]["combined"][measure])
+                theirs = paper["table1"][cname][measure][a] if paper else float("nan")
+                cells.append(f"{ours:.3f} | {theirs:.3f}")
+            lines.append(f"| {cname} | {measure.capitalize()} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def draw_figures(out: Path) -> list[Path]:
+    """Draw Fig. 6, Table I and the maps from ``results.json`` and ``maps.npz`` in ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    results = json.loads((out / "results.json").read_text())
+    paper = json.loads(PAPER_NUMBERS.read_text()) if PAPER_NUMBERS.exists() else None
+    written = [write_text_atomic(out / "table1.md", table1_markdown(results, paper))]
+    res = results["experiments"]["robot1"]["results"]
+    tracks = ["forest", "campus", "combined"]
+    fig, axes = plt.subplots(3, 3, figsize=(11, 8), sharey="row")
+    colours = {"PNB": "tab:blue", "POS": "tab:orange"}
+    for r, measure in enumerate(("precision", "recall", "specificity")):
+        for c, tname in enumerate(tracks):
+            ax = axes[r, c]
+            x = np.arange(len(ABLATIONS))
+            for k, cname in enumerate(CLASSIFIERS):
+                vals = [_num((res[f"{cname}/{a}"]["combined"] if tname == "combined" else
+                              res[f"{cname}/{a}"]["tracks"][tname])[measure]) for a in ABLATIONS]
+                ax.bar(x + (k - 0.5) * 0.38, vals, 0.38, color=colours[cname], label=cname)
+            ax.set_xticks(x, list(ABLATIONS))
+            ax.set_ylim(0, 1.05)
+            if r == 0:
+                ax.set_title(f"Robot1, {tname}")
+            if c == 0:
+                ax.set_ylabel(measure)
+    axes[0, 0].legend(loc="lower left")
+    fig.suptitle("Fig. 6 (simulated): precision, recall, specificity of PNB and POS, Full / NoRe / NoRS")
+    fig.tight_layout()
+    written.append(_save(fig, out / "fig6.png", plt))
+
+    maps = np.load(out / "maps.npz", allow_pickle=False)
+    for route, fname, title in (("robot1_forest", "fig4_forest_robot1.png", "Fig. 4 (simulated): forest, Robot1"),
+                                ("robot2_campus", "fig5_campus_robot2.png", "Fig. 5 (simulated): campus, Robot2")):
+        if f"{route}_ij" not in maps:
+            continue
+        ij = maps[f"{route}_ij"]
+        aerial = maps[f"{route}_aerial"]
+        fig, axes = plt.subplots(1, 4, figsize=(15, 4.4))
+        refl, veg, solid = aerial[..., 0], aerial[..., 1], aerial[..., 2]
+        img = np.stack([0.6 * refl + 0.6 * (solid > 0), 0.6 * refl + np.clip(veg, 0, 1) * 0.8,
+                        0.6 * refl], -1)
+        axes[0].imshow(np.clip(img, 0, 1).transpose(1, 0, 2), origin="lower")
+        axes[0].set_title("scene (reflectance, vegetation, objects)")
+        panels = [("ground truth", maps[f"{route}_truth"].astype(float)), ("PNB", maps[f"{route}_PNB"]),
+                  ("POS", maps[f"{route}_POS"])]
+        for ax, (name, v) in zip(axes[1:], panels):
+            g, obs, _ = _grid(ij, (v > 0.5).astype(float))
+            rgb = np.ones(g.shape + (3,))
+            rgb[obs & (g > 0)] = (0.2, 0.7, 0.2)
+            rgb[obs & (g == 0)] = (0.85, 0.2, 0.2)
+            ax.imshow(rgb.transpose(1, 0, 2), origin="lower")
+            ax.set_title(f"{name} (green: traversable)")
+        for ax in axes:
+            ax.set_xticks([])
+            ax.set_yticks([])
+        fig.suptitle(title)
+        fig.tight_layout()
+        written.append(_save(fig, out / fname, plt))
+    return written
+
+
+def _save(fig, path: Path, plt) -> Path:
+    def write(fh) -> None:
+        fig.savefig(fh, format="png", dpi=110)
+
+    atomic_write(path, write, binary=True)
+    plt.close(fig)
+    return path
+
+
+def _save_npz(path: Path, arrays: dict) -> Path:
+    def write(fh) -> None:
+        np.savez_compressed(fh, **arrays)
+
+    return atomic_write(path, write, binary=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    params = {**PARAMS, **(QUICK if args.quick else {})}
+    out = Path(args.out) if args.out else Path("paper_repro") / "pu" / ("results_quick" if args.quick else "results")
+    results, figure_maps = run_experiments(params, args.seed, progress=not args.quiet)
+    results["manifest"]["quick"] = bool(args.quick)
+    write_json_atomic(out / "results.json", results)
+    write_text_atomic(out / "measures.csv", measures_csv(results))
+    _save_npz(out / "maps.npz", figure_maps)
+    written = draw_figures(out)
+    print(measures_csv(results), end="")
+    print(f"wrote {out / 'results.json'}, {out / 'measures.csv'}, {out / 'maps.npz'}, "
+          + ", ".join(str(p) for p in written))
+    return 0
