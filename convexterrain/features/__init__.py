@@ -11,10 +11,17 @@ from .config import FeatureConfig
 from .geometry import ElevationMap, elevation_map, extract_geometry_features
 from .image import extract_image_features
 from .lbp import lbp_codes, lbp_histogram, uniform_lut
+from .lidar_cells import ABLATIONS, PU_FEATURES, LocalMap, Vocabulary, build_local_map, lidar_cell_features
 from .pipeline import MODALITIES, concatenate, extract_frame_features, modality_sizes
 from .proprioception import band_energies, extract_imu_features, extract_odometry_features, slip_ratio
 
 __all__ = [
+    "ABLATIONS",
+    "PU_FEATURES",
+    "LocalMap",
+    "Vocabulary",
+    "build_local_map",
+    "lidar_cell_features",
     "MODALITIES",
     "ElevationMap",
     "FeatureConfig",

@@ -13,8 +13,11 @@ pooled region without a non-empty cell takes the mean over all non-empty cells (
 value rather than a fake 0 m), and the ``elevation`` block reports the fraction of
 non-empty cells. A cloud with no non-empty cell at all raises ``DataError``.
 
-Gridding is one ``np.bincount`` per moment (count, Σx, …, Σz²) and one batched 3 × 3
-``eigh``; coordinates are taken relative to the cell centre (and z to the cloud's mean)
+:func:`cell_statistics` is the one gridding of the package: the elevation map here and the
+PU lidar cell features (:mod:`.lidar_cells`: height range, remission mean and variance,
+roughness, slope per cell) both call it. Gridding is one ``np.bincount`` per moment
+(count, Σx, …, Σz²), one batched 3 × 3 ``eigh`` and one sort for the per-cell height
+range; coordinates are taken relative to the cell centre (and z to the cloud's mean)
 before the moments are summed, which keeps the one-pass covariance accurate.
 """
 

@@ -12,6 +12,12 @@ physics, so that the pipeline runs from raw sensor streams to the feature matrix
 * :mod:`.sensors`: native-rate streams and their linear resampling to 30 Hz;
 * :mod:`.run`: one run.
 
+Lidar scenes for the positive/unlabelled traversability baseline (PU paper Sec. V):
+:mod:`.lidar_scene` (2.5-D scenes with per-material remission), :mod:`.lidar_worlds` (the
+campus and the forest track), :mod:`.lidar` (a rotating multi-beam lidar, ray-cast),
+:mod:`.lidar_robot` (Robot1, Robot2 and their ground truth), :mod:`.lidar_operator` (the
+operator's drive), :mod:`.lidar_track` (a recorded drive: registered scans, footprint labels).
+
 Datasets (runs → frames → features → :class:`~convexterrain.TerrainDataset`) are built
 above both this package and :mod:`convexterrain.features`, by
 :func:`convexterrain.repro.simulate_dataset` and :func:`convexterrain.repro.default_dataset`.
@@ -27,11 +33,23 @@ Public API::
 """
 
 from .camera import Frame
+from .lidar import Lidar
+from .lidar_robot import ROBOT1, ROBOT2, RobotSpec
+from .lidar_track import LidarTrack, record_track
+from .lidar_worlds import campus_scene, forest_scene
 from .run import Run, simulate_run
 from .terrain import TERRAINS, MixedTerrain, TerrainParams, mix
 
 __all__ = [
+    "ROBOT1",
+    "ROBOT2",
     "Frame",
+    "Lidar",
+    "LidarTrack",
+    "RobotSpec",
+    "campus_scene",
+    "forest_scene",
+    "record_track",
     "MixedTerrain",
     "Run",
     "TERRAINS",
