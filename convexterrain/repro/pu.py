@@ -122,7 +122,10 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
             lo, hi = lm.ij.min(axis=0), lm.ij.max(axis=0) + 1
             c = int(round(params["cell"] / scene.res))
             sl = (slice(lo[0] * c, hi[0] * c), slice(lo[1] * c, hi[1] * c))
-            figure_maps[f"{route}_aerial"] = np.stack([scene.ground_refl[sl], scene.veg[sl], scene.solid[sl]], -1)
+            # Top view for the figure, quantised to bytes: reflectance, vegetation height (cm), objects.
+            figure_maps[f"{route}_aerial"] = np.stack([np.round(255 * scene.ground_refl[sl]),
+                                                       np.clip(np.round(100 * scene.veg[sl]), 0, 255),
+                                                       255 * (scene.solid[sl] > 0)], -1).astype(np.uint8)
     for robot, (train, tests) in EXPERIMENTS.items():
         tm = tracks[robot, train]
         out = {}
@@ -132,6 +135,15 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
                 model = cls(prior=params["prior"], alpha=params["alpha"],
                             n_words=vocab.select(ABLATIONS[ablation]).size).fit(words, labelled, local_map=group)
                 entry = {"terrain_models": model.n_models_, "assignments": model.assignments_, "tracks": {}}
+                if cname == "POS":
+                    # Diagnostics of the maximum estimate: c per model and the counts
+                    # C(f*, PD), C(f*, UD) of the word f* attaining it.
+                    entry["c"] = model.c_
+                    entry["c_word_counts"] = []
+                    for k, m in enumerate(model.models_):
+                        g = np.where(m.positive + m.unlabelled > 0, model.label_proba(k), -1.0)
+                        f = int(np.argmax(g))
+                        entry["c_word_counts"].append([int(m.positive[f]), int(m.unlabelled[f])])
                 total = {"tp": 0, "fp": 0, "tn": 0, "fn": 0, "ignored": 0}
                 for tname, _, route in tests:
                     test = tracks[robot, route]
@@ -222,9 +234,9 @@ def draw_figures(out: Path) -> list[Path]:
                 ax.set_title(f"Robot1, {tname}")
             if c == 0:
                 ax.set_ylabel(measure)
-    axes[0, 0].legend(loc="lower left")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="upper right", ncols=2)
     fig.suptitle("Fig. 6 (simulated): precision, recall, specificity of PNB and POS, Full / NoRe / NoRS")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     written.append(_save(fig, out / "fig6.png", plt))
 
     maps = np.load(out / "maps.npz", allow_pickle=False)
@@ -235,7 +247,7 @@ def draw_figures(out: Path) -> list[Path]:
         ij = maps[f"{route}_ij"]
         aerial = maps[f"{route}_aerial"]
         fig, axes = plt.subplots(1, 4, figsize=(15, 4.4))
-        refl, veg, solid = aerial[..., 0], aerial[..., 1], aerial[..., 2]
+        refl, veg, solid = aerial[..., 0] / 255, aerial[..., 1] / 100, aerial[..., 2]
         img = np.stack([0.6 * refl + 0.6 * (solid > 0), 0.6 * refl + np.clip(veg, 0, 1) * 0.8,
                         0.6 * refl], -1)
         axes[0].imshow(np.clip(img, 0, 1).transpose(1, 0, 2), origin="lower")

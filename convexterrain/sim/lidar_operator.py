@@ -23,9 +23,9 @@ from .lidar_scene import Scene
 
 
 def _free_space(scene: Scene, robot: RobotSpec, cell: float) -> tuple[np.ndarray, np.ndarray]:
-    # Cells where the robot's centre may be: the footprint's half-width (it turns on the
-    # spot, so its half-diagonal in the turning case is covered by the margin cost) clear
-    # of non-traversable cells.
+    # Cells where the robot's centre may be: at least half the footprint's width (plus half
+    # a cell, the centre's uncertainty within its cell) from any non-traversable cell; the
+    # margin cost below keeps it further away where there is room.
     trav = traversable_cells(scene, robot, cell)
     clearance = ndimage.distance_transform_edt(trav) * cell
     return trav & (clearance > robot.width / 2 + cell / 2), clearance

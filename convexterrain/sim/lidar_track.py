@@ -29,7 +29,7 @@ class LidarTrack:
     Attributes
     ----------
     poses : ndarray (n, 3)
-        The operator's path (x, y, heading) every 0.1 m.
+        The operator's path (x, y, heading), about every 0.1 m, up to the last window.
     s : ndarray (W,)
         Distance travelled at the end of each window (m).
     points, remission : list of ndarray
@@ -87,18 +87,17 @@ def record_track(scene: Scene, robot: RobotSpec, route: str | list[tuple[float, 
     if d_P <= 0 or scans_per_window < 1:
         raise DataError(f"d_P must be positive and scans_per_window >= 1, got {d_P}, {scans_per_window}")
     poses = plan_path(scene, robot, route, cell=cell)
-    ds = float(np.hypot(*(poses[1, :2] - poses[0, :2]))) if len(poses) > 1 else 0.1
-    length = ds * (len(poses) - 1)
-    if max_length is not None:
-        length = min(length, max_length)
+    # Distance travelled at each pose (the smoothed path's poses are not exactly equidistant).
+    s_pose = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))])
+    length = float(s_pose[-1]) if max_length is None else min(float(s_pose[-1]), max_length)
     ends = np.arange(d_P, length + 1e-9, d_P)
     if ends.size == 0:
         raise DataError(f"the drive of {robot.name} is shorter than d_P = {d_P} m")
     rng = np.random.default_rng(seed)
     points, remission, footprint = [], [], []
-    per_pose = ds
     for e in tqdm(ends, desc=f"{scene.name}/{robot.name} scans", disable=not progress, leave=False):
-        k0, k1 = int(round((e - d_P) / per_pose)), int(round(e / per_pose))
+        k0, k1 = np.searchsorted(s_pose, [e - d_P, e])
+        k1 = min(int(k1), len(poses) - 1)
         window = poses[k0: k1 + 1]
         pts, rem = [], []
         for q in np.linspace(k1, k0, scans_per_window, endpoint=False).astype(int):
@@ -109,5 +108,4 @@ def record_track(scene: Scene, robot: RobotSpec, route: str | list[tuple[float, 
         points.append(np.concatenate(pts))
         remission.append(np.concatenate(rem))
         footprint.append(footprint_cells(window, robot, cell, scene.origin))
-    return LidarTrack(scene, robot, cell, d_P, poses[: int(round(length / per_pose)) + 1], ends, points, remission,
-                      footprint)
+    return LidarTrack(scene, robot, cell, d_P, poses[s_pose <= length + 1e-9], ends, points, remission, footprint)

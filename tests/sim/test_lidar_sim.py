@@ -53,7 +53,8 @@ def test_walls_stop_rays_and_grass_returns_inside_its_layer():
     grass = c.box(0.0, 18.0, 0.0, 40.0)
     c.vegetation(grass, 0.4, 15.0, woody=False)
     scene = c.scene()
-    pts, _ = Lidar(n_azimuth=720, range_sigma=0.0).scan(scene, np.array([20.0, 20.0, 1.3]), np.random.default_rng(2))
+    pts, rem = Lidar(n_azimuth=720, range_sigma=0.0).scan(scene, np.array([20.0, 20.0, 1.3]),
+                                                          np.random.default_rng(2))
     assert pts[:, 0].max() <= 25.0 + 0.1  # nothing behind the wall
     on_wall = pts[:, 0] > 24.8
     assert on_wall.sum() > 50 and np.all(pts[on_wall, 2] <= 3.0 + 1e-6)
@@ -62,6 +63,9 @@ def test_walls_stop_rays_and_grass_returns_inside_its_layer():
     assert z.min() >= -1e-9 and z.max() <= 0.4 + 1e-9
     assert np.mean(z > 0.05) > 0.8  # dense grass: most rays stop in the blades, not on the soil
     assert np.std(z) > 0.04
+    # Remission per material: grass (0.52) is brighter than asphalt (0.10) at any incidence.
+    asphalt = (pts[:, 0] > 18.1) & (pts[:, 0] < 24.8)
+    assert rem[in_grass].mean() > 2 * rem[asphalt].max()
 
 
 def test_robots_ground_truth_follows_their_limits():
@@ -107,7 +111,7 @@ def test_a_short_track_is_registered_and_labelled():
     assert len(tr.points) == 4 and np.allclose(tr.s, [0.5, 1.0, 1.5, 2.0])
     for pts, rem, fp in zip(tr.points, tr.remission, tr.footprint):
         assert pts.shape[1] == 3 and len(rem) == len(pts) and np.all((rem >= 0) & (rem <= 1))
-        i, j = np.floor(pts[:, :2].T / scene.res).astype(int)
+        i, j = (np.clip(np.floor(pts[:, k] / scene.res).astype(int), 0, n - 1) for k, n in enumerate(scene.shape))
         # Registered: world points lie on the scene's surfaces (ground to the top of objects).
         assert np.all(pts[:, 2] >= lo[i, j] - 0.1) and np.all(pts[:, 2] <= hi[i, j] + 0.1)
         assert len(fp) >= 4
