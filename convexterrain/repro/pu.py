@@ -83,10 +83,15 @@ def evaluate(model, ablation: str, test: TrackMaps) -> dict[str, int]:
 
 
 def _git_revision() -> str | None:
+    """HEAD of the checkout this module runs from, ``+dirty`` with uncommitted changes; None outside git."""
+
+    def git(*cmd: str) -> str:
+        return subprocess.run(["git", *cmd], capture_output=True, text=True, timeout=5,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip() or None
+        rev = git("rev-parse", "HEAD")
+        return (rev + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")) or None
     except (OSError, subprocess.SubprocessError):
         return None
 
