@@ -44,6 +44,7 @@ EXPERIMENTS = {
     "robot2": ("robot2_train", [("campus", "campus", "robot2_campus")]),
 }
 CLASSIFIERS = {"PNB": pu.PositiveNaiveBayes, "POS": pu.ElkanNoto}
+FIGURE_TRACKS = ("robot1_forest", "robot2_campus")  # the middle local map of each is drawn (Figs. 4–5)
 PAPER_NUMBERS = Path(__file__).resolve().parents[2] / "paper_repro" / "pu" / "paper_numbers.json"
 
 PARAMS = {"cell": 0.5, "d_P": 0.5, "d_M": 20.0, "max_range": 20.0, "min_points": 5, "prior": 0.5, "alpha": 0.05,
@@ -96,6 +97,25 @@ def _git_revision() -> str | None:
         return None
 
 
+def _top_view(scene, ij: np.ndarray, cell: float) -> np.ndarray:
+    # The scene under a local map's cells, quantised to bytes: reflectance, vegetation height (cm), objects.
+    lo, hi = ij.min(axis=0), ij.max(axis=0) + 1
+    c = int(round(cell / scene.res))
+    sl = (slice(lo[0] * c, hi[0] * c), slice(lo[1] * c, hi[1] * c))
+    return np.stack([np.round(255 * scene.ground_refl[sl]), np.clip(np.round(100 * scene.veg[sl]), 0, 255),
+                     255 * (scene.solid[sl] > 0)], -1).astype(np.uint8)
+
+
+def _c_diagnostics(model: pu.ElkanNoto) -> dict:
+    # The maximum estimate of c per terrain model and the counts C(f*, PD), C(f*, UD) of the
+    # word f* that attains it (what sets POS's scale).
+    counts = []
+    for k, m in enumerate(model.models_):
+        f = int(np.argmax(np.where(m.positive + m.unlabelled > 0, model.label_proba(k), -1.0)))
+        counts.append([int(m.positive[f]), int(m.unlabelled[f])])
+    return {"c": model.c_, "c_word_counts": counts}
+
+
 def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dict, dict]:
     """Simulate, train and evaluate; returns (results, maps for the figures)."""
     t0 = time.perf_counter()
@@ -104,11 +124,12 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
     vocab = Vocabulary()
     results: dict = {"experiments": {}}
     figure_maps: dict[str, np.ndarray] = {}
-    jobs = [(r, route) for r, (train, tests) in EXPERIMENTS.items() for route in [train] + [t[2] for t in tests]]
+    jobs = [(r, scene, route) for r, (train, tests) in EXPERIMENTS.items()
+            for scene, route in [("campus", train)] + [(t[1], t[2]) for t in tests]]
     tracks: dict[tuple[str, str], TrackMaps] = {}
     stats: dict[str, dict] = {}
-    for k, (robot, route) in enumerate(tqdm(jobs, desc="tracks", disable=not progress)):
-        scene = scenes["forest" if "forest" in route else "campus"]
+    for k, (robot, scene_name, route) in enumerate(tqdm(jobs, desc="tracks", disable=not progress)):
+        scene = scenes[scene_name]
         tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
                           max_length=params["max_length"], seed=seed * 1000 + k, progress=progress)
         tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
@@ -118,19 +139,11 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
                         "cells_evaluated": int(sum(len(t) for t in tm.truth)),
                         "traversable_fraction": float(np.mean(np.concatenate(tm.truth))),
                         "labelled_cells": int(sum(m.labelled.sum() for m in tm.maps["Full"]))}
-        if tm.name in ("robot1_forest", "robot2_campus"):
-            lm = tm.maps["Full"][len(tm.truth) // 2]
-            truth = tm.truth[len(tm.truth) // 2]
-            figure_maps[f"{route}_ij"] = lm.ij
-            figure_maps[f"{route}_truth"] = truth
-            figure_maps[f"{route}_labelled"] = lm.labelled
-            lo, hi = lm.ij.min(axis=0), lm.ij.max(axis=0) + 1
-            c = int(round(params["cell"] / scene.res))
-            sl = (slice(lo[0] * c, hi[0] * c), slice(lo[1] * c, hi[1] * c))
-            # Top view for the figure, quantised to bytes: reflectance, vegetation height (cm), objects.
-            figure_maps[f"{route}_aerial"] = np.stack([np.round(255 * scene.ground_refl[sl]),
-                                                       np.clip(np.round(100 * scene.veg[sl]), 0, 255),
-                                                       255 * (scene.solid[sl] > 0)], -1).astype(np.uint8)
+        if route in FIGURE_TRACKS:
+            mid = len(tm.truth) // 2
+            lm = tm.maps["Full"][mid]
+            figure_maps.update({f"{route}_ij": lm.ij, f"{route}_truth": tm.truth[mid], f"{route}_labelled": lm.labelled,
+                                f"{route}_aerial": _top_view(scene, lm.ij, params["cell"])})
     for robot, (train, tests) in EXPERIMENTS.items():
         tm = tracks[robot, train]
         out = {}
@@ -141,21 +154,14 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
                             n_words=vocab.select(ABLATIONS[ablation]).size).fit(words, labelled, local_map=group)
                 entry = {"terrain_models": model.n_models_, "assignments": model.assignments_, "tracks": {}}
                 if cname == "POS":
-                    # Diagnostics of the maximum estimate: c per model and the counts
-                    # C(f*, PD), C(f*, UD) of the word f* attaining it.
-                    entry["c"] = model.c_
-                    entry["c_word_counts"] = []
-                    for k, m in enumerate(model.models_):
-                        g = np.where(m.positive + m.unlabelled > 0, model.label_proba(k), -1.0)
-                        f = int(np.argmax(g))
-                        entry["c_word_counts"].append([int(m.positive[f]), int(m.unlabelled[f])])
+                    entry.update(_c_diagnostics(model))
                 total = {"tp": 0, "fp": 0, "tn": 0, "fn": 0, "ignored": 0}
                 for tname, _, route in tests:
                     test = tracks[robot, route]
                     cnt = evaluate(model, ablation, test)
                     entry["tracks"][tname] = {**cnt, **precision_recall_specificity(cnt)}
                     total = {k: total[k] + cnt[k] for k in total}
-                    if ablation == "Full" and f"{route}_ij" in figure_maps:
+                    if ablation == "Full" and route in FIGURE_TRACKS:
                         mid = test.maps[ablation][len(test.truth) // 2]
                         figure_maps[f"{route}_{cname}"] = model.predict_proba(mid.words)
                 entry["combined"] = {**total, **precision_recall_specificity(total)}

@@ -15,6 +15,11 @@ from convexterrain.sim.lidar_track import record_track
 from convexterrain.sim.lidar_worlds import campus_scene
 
 
+@pytest.fixture(scope="module")
+def campus():
+    return campus_scene(0)
+
+
 def flat_canvas(size=(40.0, 40.0)):
     c = Canvas("flat", size, 0.1, np.random.default_rng(0))
     c.surface(np.ones(c.X.shape, bool), "asphalt", firm=True, rel_sd=0.0)
@@ -68,8 +73,8 @@ def test_walls_stop_rays_and_grass_returns_inside_its_layer():
     assert rem[in_grass].mean() > 2 * rem[asphalt].max()
 
 
-def test_robots_ground_truth_follows_their_limits():
-    scene = campus_scene(0)
+def test_robots_ground_truth_follows_their_limits(campus):
+    scene = campus
     r1, r2 = traversable_cells(scene, ROBOT1, 0.5), traversable_cells(scene, ROBOT2, 0.5)
     street, curb, meadow, tree_free_wall = (60, 58), (60, 51), (40, 100), (160, 112)
     assert r1[street] and r2[street]
@@ -81,8 +86,8 @@ def test_robots_ground_truth_follows_their_limits():
         traversable_cells(scene, ROBOT1, 0.25 + 0.03)
 
 
-def test_operator_drives_only_where_the_robot_can_go():
-    scene = campus_scene(0)
+def test_operator_drives_only_where_the_robot_can_go(campus):
+    scene = campus
     for robot, route in ((ROBOT1, "robot1_train"), (ROBOT2, "robot2_campus")):
         poses = plan_path(scene, robot, scene.routes[route])
         trav = traversable_cells(scene, robot, 0.5)
@@ -102,8 +107,8 @@ def test_footprint_cells_cover_the_robot():
     assert {tuple(c) for c in cells.tolist()} == {(19, 20), (20, 20), (21, 20)}
 
 
-def test_a_short_track_is_registered_and_labelled():
-    scene = campus_scene(0)
+def test_a_short_track_is_registered_and_labelled(campus):
+    scene = campus
     # Returns on the side of a column lie up to half a step outside its pixel: compare with
     # the surfaces within 0.2 m.
     lo, hi = ndimage.minimum_filter(scene.ground, 5), ndimage.maximum_filter(scene.top, 5)
