@@ -29,8 +29,12 @@ ROOT = Path(__file__).parents[2]
 
 # The child blocks inside the real writer after half the bytes are on disk.
 _HALF_WRITE = """
-import io, os, sys, time
+import io, os, signal, sys, time
 import numpy as np
+
+# A child started from a background job inherits SIGINT ignored, and Python then installs
+# no KeyboardInterrupt handler; restore it so SIGINT means what it means at a terminal.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 def half_then_block(fh, data):
     fh.write(data[: len(data) // 2])
