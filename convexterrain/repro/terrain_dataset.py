@@ -36,6 +36,7 @@ from tqdm import tqdm
 from .. import __version__, features
 from ..data import TerrainDataset
 from ..errors import DataError
+from ..features.frames import frame_features
 from ..sim.run import as_seed_sequence, check_resolution, frame_times, run_duration, run_seed, simulate_run
 from ..sim.terrain import TERRAINS, MixedTerrain, TerrainParams, resolve_terrain
 
@@ -78,14 +79,14 @@ def _features_for_run(task: tuple) -> tuple[np.ndarray, np.ndarray, dict]:
     """Worker: simulate one run, render its kept frames, extract one feature row per frame."""
     terrain, ss, width, height, keep = task
     run = simulate_run(terrain, ss, width=width, height=height, keep_frames=None)
+    t_imu, imu = run.streams["imu"]
+    t_od, od = run.streams["odometry"]
+    imu_stream, odom_stream = (t_imu, imu[:, :3], imu[:, 3:]), (t_od, od[:, :2].mean(axis=1), od[:, 2])
     rows = []
     for i in keep:
         fr = run.render(int(i))
-        t_imu, imu = run.window("imu", int(i), WINDOW)
-        t_od, od = run.window("odometry", int(i), WINDOW)
-        blocks = features.extract_frame_features(
-            fr.rgb, fr.depth, fr.points, imu=(t_imu, imu[:, :3], imu[:, 3:]),
-            odom=(t_od, od[:, :2].mean(axis=1), od[:, 2]))
+        blocks = frame_features(float(run.frame_times[i]), fr.rgb, fr.depth, fr.points, imu_stream, odom_stream,
+                                WINDOW)
         rows.append(np.concatenate([b for _, b in blocks]))
         sizes = tuple((n, int(b.size)) for n, b in blocks)
     X = np.vstack(rows)
