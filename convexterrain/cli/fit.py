@@ -31,7 +31,9 @@ def _load(args: argparse.Namespace):
     return _demo_dataset(args.seed) if args.data is None else load_dataset(args.data)
 
 
-def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: int) -> dict:
+def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: int,
+                estimators: dict | None = None) -> dict:
+    """The comparison report; each fitted estimator is also put in ``estimators`` (by solver) if given."""
     from ..estimators import TRAL
 
     fits = {}
@@ -43,6 +45,8 @@ def _fit_report(ds, lam1: float, lam2: float, solvers: Sequence[str], max_iter: 
         except NotImplementedError as exc:
             fits[name] = {"error": str(exc)}
             continue
+        if estimators is not None:
+            estimators[name] = est
         res = est.result_
         fits[name] = {
             "objective": res.objective,
@@ -96,12 +100,37 @@ def _print_fit_report(rep: dict) -> None:
 
 def _cmd_fit(args: argparse.Namespace) -> int:
     ds = _load(args)
-    rep = _fit_report(ds, args.lam1, args.lam2, args.solvers.split(","), args.max_iter)
+    estimators: dict = {}
+    rep = _fit_report(ds, args.lam1, args.lam2, args.solvers.split(","), args.max_iter, estimators)
+    if not estimators:
+        raise DataError(f"none of the solvers {args.solvers} could fit (see the report)")
+    if getattr(args, "save", None):
+        # The fit with the lowest F of Eq. (4) is the one worth keeping.
+        best = min(estimators, key=lambda k: estimators[k].objective_)
+        path = _save(estimators[best], ds, args.save)
+        rep["saved"] = {"path": str(path), "solver": best}
     if args.json:
         print(json.dumps(rep, indent=2))
     else:
         _print_fit_report(rep)
+        if "saved" in rep:
+            print(f"\nsaved the {rep['saved']['solver']} fit to {rep['saved']['path']}")
     return 0
+
+
+def _save(est, ds, path: str):
+    """Save ``est`` with the dataset's names and its partial-optimality certificate (docs/mathematics.md §7)."""
+    from ..model_io import save_model
+    from ..verification import certify_partial
+
+    cert = certify_partial(est.V_, est.U_, ds.X - est.x_mean_, ds.Y - est.y_mean_, ds.Z - est.z_mean_,
+                           est.modality_sizes_, est.lam1, est.lam2)
+    certificate = {"kind": "partial_optimality", "ok": cert.ok, "summary": cert.summary,
+                   "objective": cert.objective, "v_step_bound": cert.v_step.bound, "u_step_bound": cert.u_step.bound,
+                   "rtol": cert.v_step.rtol}
+    return save_model(est, path, modality_names=ds.modality_names,
+                      terrain_names=[ds.terrain_names[int(k)] for k in est.classes_],
+                      control_names=ds.control_names, certificate=certificate)
 
 
 def data_args(p: argparse.ArgumentParser) -> None:
@@ -116,13 +145,24 @@ def data_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
 
 
+_EXAMPLES = {
+    "demo": "example:\n  convexterrain demo --solvers paper,mm --json",
+    "fit": "examples:\n  convexterrain fit --data runs.npz --solvers mm --save model.npz\n"
+           "  convexterrain fit --sim --lam1 0.1 --lam2 0.1 --solvers paper,mm,alternating --json",
+}
+
+
 def register(sub) -> None:
     for name, helptext in [
         ("demo", "fit TRAL on a generated instance with every solver and compare"),
         ("fit", "fit TRAL on a dataset with the chosen solvers and compare"),
     ]:
-        p = sub.add_parser(name, help=helptext)
+        p = sub.add_parser(name, help=helptext, description=helptext[0].upper() + helptext[1:] + ".",
+                           epilog=_EXAMPLES[name])
         data_args(p)
         p.add_argument("--solvers", default="paper,mm,alternating", help="comma-separated solver names")
-        p.add_argument("--max-iter", type=int, default=500)
+        p.add_argument("--max-iter", type=int, default=500, help="iteration limit of each solver (default 500)")
+        if name == "fit":
+            p.add_argument("--save", metavar="MODEL",
+                           help="write the fit with the lowest F to MODEL (.npz; see convexterrain.model_io)")
         p.set_defaults(func=_cmd_fit)

@@ -20,8 +20,11 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-
 def register(sub) -> None:
-    p = sub.add_parser("verify", help="run the verification suite (certificates, decrease, convexity)")
+    p = sub.add_parser("verify", help="run the verification suite (certificates, decrease, convexity)",
+                       description="Run the verification suite on a dataset: optimality certificates, objective "
+                                   "decrease,\ncross-solver agreement and convexity probes. Exit code 1 when a "
+                                   "check fails.",
+                       epilog="examples:\n  convexterrain verify --data runs.npz\n  convexterrain verify --json")
     data_args(p)
     p.set_defaults(func=_cmd_verify)

@@ -21,6 +21,8 @@ from .image import extract_image_features
 from .pipeline import MODALITIES
 from .proprioception import extract_imu_features, extract_odometry_features
 
+#: Seconds of proprioception before a frame that feed its features (simulated and recorded runs alike).
+WINDOW_S = 1.0
 #: Modalities that need each optional sensor.
 DEPTH_MODALITIES = ("hog_depth", "lbp_depth")
 CLOUD_MODALITIES = ("elevation", "normal", "variance")

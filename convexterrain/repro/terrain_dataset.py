@@ -36,12 +36,12 @@ from tqdm import tqdm
 from .. import __version__, features
 from ..data import TerrainDataset
 from ..errors import DataError
-from ..features.frames import frame_features
+from ..features.frames import WINDOW_S, frame_features
 from ..sim.run import as_seed_sequence, check_resolution, frame_times, run_duration, run_seed, simulate_run
 from ..sim.terrain import TERRAINS, MixedTerrain, TerrainParams, resolve_terrain
 
 SIM_VERSION = "1"  # bump when the physics, expert or sampling change the data
-WINDOW = 1.0  # s of proprioception before each frame that feed its features
+WINDOW = WINDOW_S  # s of proprioception before each frame that feed its features
 CONTROL_NAMES = ("linear_velocity", "angular_velocity")
 
 
@@ -119,6 +119,55 @@ def _init_worker() -> None:
     cv2.setNumThreads(1)  # one process per core already
 
 
+def plan_runs(runs_per_terrain: int = 20, seed: int = 0, width: int = 640, height: int = 480,
+              n_instances: int = 4000, terrains: object = None) -> tuple[list, list, list, list]:
+    """Which runs :func:`simulate_dataset` simulates and which of their frames it keeps (module docstring).
+
+    Returns
+    -------
+    params : the terrain parameters, in label order.
+    tasks : one ``(params, seed_sequence, width, height, keep)`` per run with kept frames.
+    labels, run_ids : per task, the terrain label and run id of each kept frame.
+    """
+    runs_per_terrain = _check_int(runs_per_terrain, "runs_per_terrain", 1)
+    seed = _check_int(seed, "seed", 0)
+    width, height = check_resolution(width, height)
+    if terrains is None:
+        terrains = list(TERRAINS)
+    if isinstance(terrains, str | TerrainParams | MixedTerrain) or not hasattr(terrains, "__iter__"):
+        raise DataError("terrains must be a sequence of terrain names or parameter sets")
+    params = [resolve_terrain(t) for t in terrains]
+    if not params:
+        raise DataError("terrains is empty")
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise DataError(f"terrains has duplicate names: {names}")
+    n_instances = _check_int(n_instances, "n_instances", len(params))
+
+    seeds = [[run_seed(seed, p.name, j) for j in range(runs_per_terrain)] for p in params]
+    usable = [[usable_frames(run_duration(s)) for s in row] for row in seeds]
+    base, extra = divmod(n_instances, len(params))
+    quota = [base + (i < extra) for i in range(len(params))]
+    tasks, labels, run_ids = [], [], []
+    for i, p in enumerate(params):
+        cap = np.array([u.size for u in usable[i]])
+        if quota[i] > cap.sum():
+            raise DataError(f"n_instances = {n_instances} asks {quota[i]} frames of terrain '{p.name}', but its "
+                            f"{runs_per_terrain} run(s) have only {cap.sum()} usable frames; use more runs or "
+                            "fewer instances")
+        per_run = allocate(quota[i], cap)
+        for j, k in enumerate(per_run):
+            u = usable[i][j]
+            if k == 0:
+                continue
+            keep = u[np.round(np.linspace(0, u.size - 1, int(k))).astype(np.int64)]
+            tasks.append((p, seeds[i][j], width, height, keep))
+            labels.append(np.full(int(k), i))
+            run_ids.append(np.full(int(k), i * runs_per_terrain + j))
+
+    return params, tasks, labels, run_ids
+
+
 def simulate_dataset(runs_per_terrain: int = 20, seed: int = 0, width: int = 640, height: int = 480,
                      n_instances: int = 4000, terrains: object = None, progress: bool = True,
                      n_jobs: int = 1) -> TerrainDataset:
@@ -154,42 +203,11 @@ def simulate_dataset(runs_per_terrain: int = 20, seed: int = 0, width: int = 640
         Bad arguments, e.g. unknown terrain, ``runs_per_terrain < 1``, resolution below 64,
         or more instances than usable frames.
     """
-    runs_per_terrain = _check_int(runs_per_terrain, "runs_per_terrain", 1)
-    seed = _check_int(seed, "seed", 0)
-    width, height = check_resolution(width, height)
     n_jobs = _check_int(n_jobs, "n_jobs", 1)
-    if terrains is None:
-        terrains = list(TERRAINS)
-    if isinstance(terrains, str | TerrainParams | MixedTerrain) or not hasattr(terrains, "__iter__"):
-        raise DataError("terrains must be a sequence of terrain names or parameter sets")
-    params = [resolve_terrain(t) for t in terrains]
-    if not params:
-        raise DataError("terrains is empty")
+    params, tasks, labels, run_ids = plan_runs(runs_per_terrain, seed, width, height, n_instances, terrains)
     names = [p.name for p in params]
-    if len(set(names)) != len(names):
-        raise DataError(f"terrains has duplicate names: {names}")
-    n_instances = _check_int(n_instances, "n_instances", len(params))
-
-    seeds = [[run_seed(seed, p.name, j) for j in range(runs_per_terrain)] for p in params]
-    usable = [[usable_frames(run_duration(s)) for s in row] for row in seeds]
-    base, extra = divmod(n_instances, len(params))
-    quota = [base + (i < extra) for i in range(len(params))]
-    tasks, labels, run_ids = [], [], []
-    for i, p in enumerate(params):
-        cap = np.array([u.size for u in usable[i]])
-        if quota[i] > cap.sum():
-            raise DataError(f"n_instances = {n_instances} asks {quota[i]} frames of terrain '{p.name}', but its "
-                            f"{runs_per_terrain} run(s) have only {cap.sum()} usable frames; use more runs or "
-                            "fewer instances")
-        per_run = allocate(quota[i], cap)
-        for j, k in enumerate(per_run):
-            u = usable[i][j]
-            if k == 0:
-                continue
-            keep = u[np.round(np.linspace(0, u.size - 1, int(k))).astype(np.int64)]
-            tasks.append((p, seeds[i][j], width, height, keep))
-            labels.append(np.full(int(k), i))
-            run_ids.append(np.full(int(k), i * runs_per_terrain + j))
+    runs_per_terrain, seed, n_instances = int(runs_per_terrain), int(seed), int(n_instances)
+    width, height = int(width), int(height)
 
     bar = tqdm(total=len(tasks), desc="simulating runs", unit="run", file=sys.stderr, disable=not progress)
     results = []
