@@ -118,19 +118,28 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def _save(est, ds, path: str):
-    """Save ``est`` with the dataset's names and its partial-optimality certificate (docs/mathematics.md §7)."""
-    from ..model_io import save_model
+def model_certificate(est, ds) -> dict:
+    """Partial-optimality certificate of a fitted TRAL on the data it was fitted on (docs/mathematics.md §7).
+
+    The fit solved Eq. (4) on centred data, so the certificate is computed there; the terrain
+    one-hot columns follow the model's ``classes_``.
+    """
     from ..verification import certify_partial
 
-    cert = certify_partial(est.V_, est.U_, ds.X - est.x_mean_, ds.Y - est.y_mean_, ds.Z - est.z_mean_,
+    Z = (ds.terrain[:, None] == np.asarray(est.classes_)[None, :]).astype(float)
+    cert = certify_partial(est.V_, est.U_, ds.X - est.x_mean_, ds.Y - est.y_mean_, Z - est.z_mean_,
                            est.modality_sizes_, est.lam1, est.lam2)
-    certificate = {"kind": "partial_optimality", "ok": cert.ok, "summary": cert.summary,
-                   "objective": cert.objective, "v_step_bound": cert.v_step.bound, "u_step_bound": cert.u_step.bound,
-                   "rtol": cert.v_step.rtol}
+    return {"kind": "partial_optimality", "ok": cert.ok, "summary": cert.summary, "objective": cert.objective,
+            "v_step_bound": cert.v_step.bound, "u_step_bound": cert.u_step.bound, "rtol": cert.v_step.rtol}
+
+
+def _save(est, ds, path: str):
+    """Save ``est`` with the dataset's names and its certificate."""
+    from ..model_io import save_model
+
     return save_model(est, path, modality_names=ds.modality_names,
                       terrain_names=[ds.terrain_names[int(k)] for k in est.classes_],
-                      control_names=ds.control_names, certificate=certificate)
+                      control_names=ds.control_names, certificate=model_certificate(est, ds))
 
 
 def data_args(p: argparse.ArgumentParser) -> None:
