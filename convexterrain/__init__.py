@@ -7,11 +7,13 @@ The public API::
     ct.tral_objective(V, U, X, Y, Z, modality_sizes, lam1, lam2)
     ct.solve_v_step(...), ct.solve_u_step(...), ct.representation_learning(...)
     ds = ct.load_dataset(path); ds.save(path)
+    ct.save_model(est, "model.npz"); ct.load_model("model.npz").estimator.predict(X)
 """
 
 from .data import TerrainDataset, load_dataset
 from .errors import DataError, SolverError
 from .estimators import TRAL, VARIANTS, modality_importance
+from .model_io import load_model, save_model
 from .solvers import SolverResult, representation_learning, solve_u_step, solve_v_step
 from .tral import TRALProblem, tral_objective, tral_objective_terms
 
@@ -27,8 +29,10 @@ __all__ = [
     "TerrainDataset",
     "__version__",
     "load_dataset",
+    "load_model",
     "modality_importance",
     "representation_learning",
+    "save_model",
     "solve_u_step",
     "solve_v_step",
     "tral_objective",

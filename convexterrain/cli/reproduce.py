@@ -22,7 +22,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     if not REPRODUCTIONS:
         return
-    p = sub.add_parser("reproduce", help="regenerate a paper's tables and figures beside the paper's numbers")
+    p = sub.add_parser("reproduce", help="regenerate a paper's tables and figures beside the paper's numbers",
+                       epilog=f"example:\n  convexterrain reproduce {next(iter(REPRODUCTIONS))} --quick")
     papers = p.add_subparsers(dest="paper", required=True)
     for name, module_name in REPRODUCTIONS.items():
         module = importlib.import_module(module_name)
