@@ -84,7 +84,8 @@ def plot_sweep(path: Path, out: Path) -> tuple[Path, dict]:
     for ax, metric, ylabel in ((axes[0], "rmse", "test RMSE of the controls"),
                                (axes[1], "terrain_accuracy", "test terrain accuracy")):
         data = [groups[k][metric] or [np.nan] for k in keys]
-        ax.boxplot(data, tick_labels=labels)
+        ax.boxplot(data)
+        ax.set_xticks(np.arange(1, len(keys) + 1), labels)  # (boxplot's own label keyword changed name in 3.9)
         ax.set_ylabel(ylabel)
         ax.grid(True, axis="y", alpha=0.3)
     axes[1].tick_params(axis="x", labelsize=7)

@@ -40,7 +40,8 @@ def summary(model, ds, terrain: list[str], controls: np.ndarray, control_names: 
            "rmse": {name: float(np.sqrt(np.mean((controls[:, k] - ds.Y[:, k]) ** 2)))
                     for k, name in enumerate(control_names)}}
     truth = [ds.terrain_names[k] for k in ds.terrain]
-    known = [t in set(model.terrain_names or []) for t in truth]
+    model_terrains = set(model.terrain_names or [])
+    known = [t in model_terrains for t in truth]
     if any(known):
         hits = [p == t for p, t, k in zip(terrain, truth, known) if k]
         out["terrain_accuracy"] = float(np.mean(hits))

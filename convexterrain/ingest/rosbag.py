@@ -249,8 +249,9 @@ def _import(reader, path, segments, topics, stride, sync_tol, cfg, progress) -> 
     selected = selected[complete]
     match = {k: v[complete] for k, v in match.items()}
     if selected.size == 0:
+        span = f"{stamps['rgb'][0] * 1e-9:.3f} to {stamps['rgb'][-1] * 1e-9:.3f} s"
         raise DataError(f"no colour frame of {names['rgb']} lies in a labelled segment at least {WINDOW_S} s after "
-                        "its start (check that LABELS.csv uses the bag's clock)")
+                        f"its start; the frames span {span} on the bag's clock, which LABELS.csv must use")
 
     t_imu, imu = streams["imu"]
     imu_stream = (sec(t_imu), imu[:, :3], imu[:, 3:])
@@ -267,12 +268,12 @@ def _import(reader, path, segments, topics, stride, sync_tol, cfg, progress) -> 
         raise DataError(f"topic {names['cmd']}: the commands do not cover every labelled frame ({exc})") from None
 
     # Pass 2: decode the images and clouds of the selected frames only, in recorded order.
-    want = {"rgb": {int(stamps["rgb"][i]): n for n, i in enumerate(selected)}}
+    # stamp -> the selected frames that need that message (one depth image may serve two frames).
+    want = {"rgb": {int(stamps["rgb"][i]): [n] for n, i in enumerate(selected)}}
     for k, idx in match.items():
         want[k] = {}
         for n, i in enumerate(idx):
             want[k].setdefault(int(stamps[k][i]), []).append(n)
-    want["rgb"] = {s: [n] for s, n in want["rgb"].items()}
     decode = {"rgb": m.image_to_rgb, "depth": m.image_to_depth, "cloud": m.cloud_to_points}
     by_conn = {id(c): k for k in want for c in conns[k]}
     pending: dict[int, dict] = {}

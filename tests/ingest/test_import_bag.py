@@ -144,3 +144,10 @@ def test_bad_labels(tmp_path, text, match):
 def test_labels_round_trip(tmp_path):
     segs = [Segment(1700000000.0, 1700000011.5, "grass"), Segment(1700000012.0, 1700000020.25, "mud")]
     assert read_labels(write_labels(tmp_path / "L.csv", segs)) == segs
+
+
+def test_labels_on_another_clock_are_explained(tmp_path, direct):
+    _, runs = direct
+    bag, _ = _bag(tmp_path, runs[:1])
+    with pytest.raises(DataError, match="bag's clock"):
+        import_bag(bag, [Segment(0.0, 20.0, "grass")])  # seconds from the start, not the bag's clock
