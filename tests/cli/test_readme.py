@@ -23,8 +23,8 @@ README = Path(__file__).resolve().parents[2] / "README.md"
 SMALLER = {
     "--runs 2 --width 160 --height 120": "--runs 1 --width 64 --height 64 --instances 10",
     "--max-iter 300": "--max-iter 3",
-    "--max-iter 50": "--max-iter 2",
-    "--lam1-grid 0,0.1,1 --lam2-grid 0,0.1 --folds 5": "--lam1-grid 0.1 --lam2-grid 0.1 --folds 2",
+    "--max-iter 30": "--max-iter 2",
+    "--lam1-grid 0,0.1 --lam2-grid 0.1 --folds 3": "--lam1-grid 0.1 --lam2-grid 0.1 --folds 2",
 }
 
 
@@ -41,6 +41,8 @@ def test_readme_new_user_path(tmp_path, monkeypatch, capsys):
     lines = readme_commands()
     assert [ln.split()[1] for ln in lines if ln.startswith("convexterrain")] == [
         "simulate", "fit", "predict", "verify", "import-bag", "sweep", "plot", "plot"]
+    for a in SMALLER:
+        assert any(a in ln for ln in lines), f"the README no longer has {a!r}: update SMALLER"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1",
                                   protocol="tcp", dashboard_address=None) as cluster:
         for line in lines:
