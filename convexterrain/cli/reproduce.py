@@ -14,6 +14,7 @@ import importlib
 #: paper name -> module of convexterrain.repro implementing its reproduction.
 REPRODUCTIONS: dict[str, str] = {
     "rtile": "convexterrain.repro.rtile",
+    "pu": "convexterrain.repro.pu",
 }
 
 
