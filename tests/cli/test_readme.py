@@ -44,7 +44,7 @@ def test_readme_new_user_path(tmp_path, monkeypatch, capsys):
     for a in SMALLER:
         assert any(a in ln for ln in lines), f"the README no longer has {a!r}: update SMALLER"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1",
-                                  protocol="tcp", dashboard_address=None) as cluster:
+                                  protocol="tcp", dashboard_address="127.0.0.1:0") as cluster:
         for line in lines:
             if line.startswith("dask "):
                 continue  # the LocalCluster stands in for the scheduler and worker

@@ -85,7 +85,7 @@ def test_dask_local_cluster_equals_local_backend(tmp_path, ds):
     distributed = pytest.importorskip("distributed")
     run_sweep(ds, GRID, tmp_path / "local.csv", progress=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1",
-                                  protocol="tcp", dashboard_address=None) as cluster:
+                                  protocol="tcp", dashboard_address="127.0.0.1:0") as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         run_sweep(ds, GRID, tmp_path / "dask.csv", scheduler=cluster.scheduler_address, progress=False)
     assert _strip(read_results(tmp_path / "dask.csv")) == _strip(read_results(tmp_path / "local.csv"))
