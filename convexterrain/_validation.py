@@ -188,6 +188,11 @@ def encode_labels(y: object, n: int, name: str = "terrain") -> tuple[np.ndarray,
         kinds = set()
         for v in t:
             if isinstance(v, str | np.str_):
+                # numpy's fixed-width strings drop trailing NULs, so "a\x00" would come back
+                # as "a" (or merge with it): refuse rather than change a label silently.
+                if v.endswith("\x00"):
+                    raise DataError(f"{name} label {v!r} ends with a NUL character, which numpy strings cannot "
+                                    "hold")
                 kinds.add("string")
             elif isinstance(v, bytes | np.bytes_):
                 kinds.add("bytes")

@@ -190,7 +190,8 @@ def test_one_class_is_refused_by_the_estimator(inst):
 
 
 @SETTINGS
-@given(labels=st.one_of(st.lists(st.text(max_size=4), min_size=1, max_size=30),
+@given(labels=st.one_of(st.lists(st.text(max_size=4).filter(lambda t: not t.endswith("\x00")), min_size=1,
+                                 max_size=30),
                         st.lists(st.integers(-2**40, 2**40), min_size=1, max_size=30),
                         st.lists(st.booleans(), min_size=1, max_size=30)))
 def test_label_encoding_round_trips_any_discrete_labels(labels):
@@ -199,6 +200,14 @@ def test_label_encoding_round_trips_any_discrete_labels(labels):
     classes, codes = encode_labels(labels, len(labels))
     assert list(classes[codes]) == list(labels)
     assert list(classes) == sorted(set(labels))
+
+
+def test_a_label_with_a_trailing_nul_is_refused_not_truncated():
+    from convexterrain._validation import encode_labels
+
+    # np.asarray(["a\x00", "a"]) would make the two labels equal.
+    with pytest.raises(ct.DataError, match="NUL"):
+        encode_labels(["a\x00", "a"], 2)
 
 
 def _any_array():
