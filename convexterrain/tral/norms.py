@@ -145,14 +145,29 @@ class ANorm:
         return self.block_norms(V, U) > zero_tol
 
 
+def safe_norm(x: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """Euclidean / Frobenius norm that does not overflow or underflow (scaled by the largest entry)."""
+    x = np.asarray(x, dtype=float)
+    m = np.max(np.abs(x), axis=axis, keepdims=True, initial=0.0)
+    safe = np.where(m > 0, m, 1.0)
+    out = np.squeeze(safe, axis=axis) * np.linalg.norm(x / safe, axis=axis) if axis is not None else (
+        float(safe.ravel()[0]) * float(np.linalg.norm(x / safe)))
+    return out
+
+
 def ball_constrained_lstsq(A: np.ndarray, U: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
-    """Solve ``min ‖A + lam Γ Uᵀ‖_F`` over ``‖Γ‖_F ≤ 1`` exactly; return (Γ, minimum).
+    """Solve ``min ‖A + lam Γ Uᵀ‖_F`` over ``‖Γ‖_F ≤ 1``; return (Γ, minimum).
 
     This is the per-modality minimum-norm subgradient problem of docs/mathematics.md §7 for a block
     with ``V^jU = 0``. With the thin SVD ``U = P S Qᵀ`` the objective splits into
     ``‖A(I − PPᵀ)‖² + Σ_l ‖a_l + lam s_l γ_l‖²`` (``a_l = A p_l``, ``γ_l = Γ q_l``), whose
     ball-constrained minimiser is ``γ_l = −lam s_l a_l/(lam² s_l² + μ)`` with the
     multiplier μ ≥ 0 found from the monotone secular equation ``Σ ‖γ_l‖² = 1``.
+
+    The secular equation is solved in rescaled form, ``t = lam · s_max``, ``ŝ = lam s/t ∈ (0, 1]``,
+    ``μ̂ = μ/t²``: ``‖γ_l‖ = ŝ_l (‖a_l‖/t)/(ŝ_l² + μ̂)``, evaluated as a norm of norms (never
+    squaring ``‖a_l‖`` or ``lam s``), so nothing overflows for any finite input; the returned
+    Γ is scaled to lie inside the unit ball in floating point.
 
     Parameters
     ----------
@@ -161,36 +176,45 @@ def ball_constrained_lstsq(A: np.ndarray, U: np.ndarray, lam: float) -> tuple[np
     lam : float, >= 0
     """
     P, s, Qt = np.linalg.svd(U, full_matrices=False)
+    # Directions of U below 1e-14 of its largest singular value are left out: Γ restricted to
+    # the others is still feasible, and those directions cannot reduce the residual measurably.
     keep = s > s.max(initial=0.0) * 1e-14 if s.size else np.zeros(0, bool)
     P, s, Qt = P[:, keep], s[keep], Qt[keep]
-    AP = A @ P  # (d_j, k)
-    rest = float(np.sum(A * A) - np.sum(AP * AP))
-    if lam <= 0 or s.size == 0:
-        return np.zeros((A.shape[0], U.shape[1])), float(np.sqrt(max(rest, 0.0) + np.sum(AP * AP)))
-    a2 = np.sum(AP * AP, axis=0)  # ‖a_l‖²
-    ls = lam * s
+    AP = A @ P  # (d_j, k): columns a_l
+    rest = float(safe_norm(A - AP @ P.T))
+    zero = np.zeros((A.shape[0], U.shape[1]))
+    t = lam * float(s[0]) if s.size else 0.0
+    if lam <= 0 or s.size == 0 or not np.isfinite(t) or t <= 0:
+        return zero, float(safe_norm(np.array([rest, float(safe_norm(AP))])))
+    s_hat = (lam * s) / t  # in (0, 1]
+    a_hat = safe_norm(AP, axis=0) / t  # ‖a_l‖/t (may be inf only if the answer is not representable)
 
-    def gamma_sq(mu: float) -> float:
-        return float(np.sum(ls**2 * a2 / (ls**2 + mu) ** 2))
+    def gamma_norm(mu_hat: float) -> float:
+        return float(safe_norm(s_hat * a_hat / (s_hat**2 + mu_hat)))
 
-    if gamma_sq(0.0) <= 1.0:
-        mu = 0.0
+    if gamma_norm(0.0) <= 1.0:
+        mu_hat = 0.0
     else:
-        lo, hi = 0.0, 1.0
-        while gamma_sq(hi) > 1.0:
-            hi *= 2.0
-        for _ in range(200):  # bisection on a monotone decreasing function: robust, ~1e-16 relative
+        hi = float(safe_norm(s_hat * a_hat))  # gamma_norm(hi) ≤ 1 since s_hat² + hi ≥ hi
+        if not np.isfinite(hi):
+            return zero, float("inf")
+        while hi > 0 and gamma_norm(0.5 * hi) <= 1.0:
+            hi *= 0.5
+        lo = 0.5 * hi
+        for _ in range(200):  # bisection on a monotone decreasing function, to ~1e-16 relative
             mid = 0.5 * (lo + hi)
-            if gamma_sq(mid) > 1.0:
+            if gamma_norm(mid) > 1.0:
                 lo = mid
             else:
                 hi = mid
             if hi - lo <= 1e-15 * hi:
                 break
-        mu = hi
-    coef = -ls / (ls**2 + mu)  # (k,)
-    G_tilde = AP * coef  # columns γ_l
+        mu_hat = hi
+    coef = s_hat / (s_hat**2 + mu_hat) / t  # γ_l = −coef_l a_l, ‖γ_l‖ ≤ 1
+    G_tilde = -(AP * coef)
     Gamma = G_tilde @ Qt  # (d_j, r)
-    resid = AP + ls * G_tilde
-    val = float(np.sqrt(max(rest, 0.0) + np.sum(resid * resid)))
-    return Gamma, val
+    nrm = float(np.linalg.norm(Gamma))
+    if nrm > 1.0 - 4 * np.finfo(float).eps:
+        Gamma = Gamma * ((1.0 - 4 * np.finfo(float).eps) / nrm)
+    resid = AP * (mu_hat / (s_hat**2 + mu_hat))  # a_l + lam s_l γ_l
+    return Gamma, float(safe_norm(np.array([rest, float(safe_norm(resid))])))

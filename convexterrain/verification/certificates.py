@@ -1,31 +1,36 @@
 """Optimality certificates for the convex TRAL steps (docs/mathematics.md §7).
 
 A certificate is a *proven* upper bound on the suboptimality of a point for one convex
-step: the V-step min_V F(V, U), the U-step min_U F(V, U) and Eq. (3). Two bounds are
-computed and the smaller is reported:
+step: the V-step min_V F(V, U), the U-step min_U F(V, U) and Eq. (3). It is computed in
+floating point and includes an allowance for that arithmetic, so that it is never below
+the true gap F(point) − inf F of the float data given (docs/mathematics.md §7, "in
+floating point").
 
-Duality gap (Fenchel). For the V-step, q(V) = ‖AV − Bz‖² + ‖AVU − By‖² + cz + cy is the
-smooth part (Hessian 2 (M ⊗ G), M = I + UUᵀ, G = AᵀA = XᵀX) and, for any feasible S of
-:mod:`.dual`, min F_U ≥ inf_V' [q(V') + ⟨S, V'⟩]. Writing S = S_r + S_n with S_r in the
-range of G and S_n orthogonal to it,
+Duality gap (Fenchel). For any S with h(V') ≥ ⟨S, V'⟩ for all V' (h = λ1 R + λ2 A, Eqs. 2
+and 5; :mod:`.dual` builds such S from the point) and any split of the directions of the
+design into curved ones C and flat ones T (:mod:`.quadratic`),
 
-    F_U(V) − min F_U  ≤  ⟨E, G⁺ E M⁻¹⟩ + (P(V) − ⟨S_r, V⟩) + κ,     E = (∇q(V) + S_r)/2,
+    F_U(V) − inf F_U ≤ [h(V) − ⟨S_C, V⟩] + excess_C + Σ_T ρ² / m + κ_T,
 
-where P = λ1 R + λ2 A (Eqs. 2, 5) and κ = F_U(V) · max(a/λ1, b/λ2) pays for S_n: a and b
-are the largest block norms of S_n's R- and A-parts, and the minimiser satisfies
-λ1 R(V*) + λ2 A(V*) ≤ F_U(V*) ≤ F_U(V) because q ≥ 0. With non-singular G, S_n = 0 and
-this is the classical gap c0 − ⟨C, G⁻¹CM⁻¹⟩ of docs/mathematics.md §7 (C = B − S/2), rewritten so
-that no large constant cancels: the first term is the exact excess of the quadratic
-q + ⟨S_r, ·⟩ over its minimum. The U-step is the same with A → AV and M → I.
+excess_C = Σ_C (2 s ρ + σ)²/(4 s² m) is the exact excess of the quadratic q + ⟨S_C, ·⟩ over
+its infimum on C, Σ_T ρ²/m bounds the decrease of q along T (no division by s), and κ_T
+bounds −⟨S_T, V'⟩ over the sublevel set {F_U ≤ F_U(V)}: there h(V') ≤ ρ_h := F_U(V) −
+(cz + cy) because q ≥ cz + cy, and S_T = A_T + Γ_T Uᵀ gives −⟨S_T, V'⟩ ≤ ρ_h · max(a/λ1,
+b/λ2) with a, b the largest block norms of A_T, Γ_T. When a direction is flat (its
+singular value is below the factorisation's backward error) and S has weight on it that no
+penalty pays for, the bound is infinite and ``reason`` names the direction's modality and
+size. With λ = 0, S = 0 and the bound is always finite. The U-step is the same with the
+design AV and M = I; Eq. (3) separates over the columns of V.
 
-Strong convexity. F_U is μ-strongly convex with μ = 2 λ_min(G)(1 + λ_min(UUᵀ)), so for
-any subgradient g, F_U(V) − min F_U ≤ ‖g‖²/(2μ); infinite when G is singular. It is
-never tighter than the duality gap at the same subgradient (which equals
-⟨g/2, G⁻¹ (g/2) M⁻¹⟩ ≤ ‖g‖²/(2μ)), and is reported because it is the textbook bound
-and shows how loose it gets on ill-conditioned data.
+Strong convexity. F_U is μ-strongly convex with μ = 2 λ_min(G)(1 + λ_min(UUᵀ)); for the
+exact subgradient g, F_U(V) − min F_U ≤ ‖g‖²/(2μ), infinite unless every direction is
+certified curved. Reported because it is the textbook bound and shows how loose it is.
 
-Both bounds include a rounding allowance of ``1e-12 · max(1, |F|, c0)`` (c0 = ‖Z‖² +
-‖Y‖²), far above double-precision error in evaluating F and far below the tolerance.
+Units. Before anything is computed the step is rescaled exactly, by powers of two, to
+X/β and (Y, Z)/α (V → βV/α, λ → λ/(αβ), F → F/α²): the problem is the same (docs/
+mathematics.md §7), nothing overflows, and ``ok`` is invariant under these rescalings.
+``ok`` means ``bound ≤ rtol · |F| + atol`` with ``atol = 0`` unless given: no hidden floor.
+A non-finite objective (F overflows at the point) gives ``ok = False`` with a reason.
 """
 
 from __future__ import annotations
@@ -42,11 +47,10 @@ from ..tral.objective import objective_terms
 from ..tral.stats import LeastSquaresData
 from .dual import u_step_dual, v_step_dual
 from .inputs import as_block, least_squares_data, sizes_and_lambdas
-from .quadratic import Spectral
+from .quadratic import EPS, SAFETY, Spectral, SplitBound, pow2, split_bound
 from .reports import Report, fmt
 
 DEFAULT_RTOL = 1e-6
-ROUNDING = 1e-12
 # Relative block-norm levels below which a block is *treated* as zero when building dual
 # candidates; each candidate is feasible, so trying several only tightens the bound.
 THRESHOLDS = (0.0, 1e-10, 1e-8, 1e-6, 1e-4)
@@ -59,14 +63,16 @@ class CertificateReport(Report):
     Attributes
     ----------
     step : "v_step", "u_step" or "representation" (Eq. 3).
-    bound : proven upper bound on F(point) − min F of this step (absolute, Eq. 4 scale).
+    bound : proven upper bound on F(point) − inf F of this step (absolute, Eq. 4 scale).
     bound_duality_gap, bound_subgradient : the two bounds (``inf`` when not available).
     objective : the step's objective at the point (see the function docs for its constant).
-    lower_bound : objective − bound, a certified lower bound on the step's minimum.
-    rtol, tolerance : ``ok`` means ``bound <= tolerance = rtol · max(1, |objective|)``.
-    mu : strong-convexity modulus (0 when the Gram matrix is singular).
-    singular : whether the step's Gram matrix (G or VᵀGV) is singular.
+    lower_bound : objective − bound, a certified lower bound on the step's infimum.
+    rtol, atol, tolerance : ``ok`` means ``bound <= tolerance = rtol · |objective| + atol``.
+    mu : strong-convexity modulus (0 unless every direction has certified curvature).
+    singular : whether some direction of the step's design has no certified curvature.
     per_column : for Eq. (3), the bound of each column's group lasso (they sum to ``bound``).
+    reason : why the bound is infinite or the objective not finite ("" otherwise).
+    terms : the parts of the duality-gap bound (:class:`~.quadratic.SplitBound`).
     """
 
     step: str = ""
@@ -76,14 +82,17 @@ class CertificateReport(Report):
     objective: float = float("nan")
     lower_bound: float = float("-inf")
     rtol: float = DEFAULT_RTOL
+    atol: float = 0.0
     tolerance: float = 0.0
     mu: float = 0.0
     singular: bool = False
     per_column: list = field(default_factory=list)
+    reason: str = ""
+    terms: dict = field(default_factory=dict)
 
     @property
     def relative_bound(self) -> float:
-        return self.bound / max(1.0, abs(self.objective))
+        return self.bound / abs(self.objective) if self.objective else float("inf") if self.bound else 0.0
 
 
 def _ratio(a: float, lam: float) -> float:
@@ -92,28 +101,64 @@ def _ratio(a: float, lam: float) -> float:
     return a / lam if lam > 0 else float("inf")
 
 
-def _finish(step: str, F: float, dual: float, sub: float, rtol: float, mu: float, singular: bool,
-            best: str, per_column: list | None = None) -> CertificateReport:
+def _gamma(*dims: int) -> float:
+    """Norm-wise rounding constant of products and sums over the given dimensions."""
+    return SAFETY * float(sum(dims)) * EPS
+
+
+def _finish(step: str, F: float, dual: float, sub: float, rtol: float, atol: float, mu: float, singular: bool,
+            best: str, terms: SplitBound | None, reason: str = "", per_column: list | None = None
+            ) -> CertificateReport:
     bound = min(dual, sub)
-    tol = rtol * max(1.0, abs(F))
+    if not np.isfinite(F):
+        bound, dual, sub = float("inf"), float("inf"), float("inf")
+        reason = reason or "the objective is not finite in double precision at this point (overflow)"
+    tol = rtol * abs(F) + atol if np.isfinite(F) else 0.0
     ok = bool(np.isfinite(bound) and bound <= tol)
+    rel = bound / abs(F) if F else (float("inf") if bound else 0.0)
     summary = (
-        f"{step}: F = {fmt(F)}, certified F - min F <= {fmt(bound)} "
-        f"(relative {fmt(bound / max(1.0, abs(F)))}; duality gap {fmt(dual)}, strong-convexity "
-        f"{fmt(sub)}{', Gram singular' if singular else ''}); tolerance {rtol:g}*max(1,|F|) = {fmt(tol)}"
+        f"{step}: F = {fmt(F)}, certified F - inf F <= {fmt(bound)} "
+        f"(relative {fmt(rel)}; duality gap {fmt(dual)}, strong-convexity "
+        f"{fmt(sub)}{', some directions flat' if singular else ''}); tolerance {rtol:g}*|F|"
+        f"{f' + {atol:g}' if atol else ''} = {fmt(tol)}" + (f"; {reason}" if reason else "")
     )
+    tdict = {} if terms is None else {k: getattr(terms, k) for k in terms.__dataclass_fields__}
     figures = {
-        "bound": bound, "relative_bound": bound / max(1.0, abs(F)), "bound_duality_gap": dual,
-        "bound_subgradient": sub, "objective": F, "lower_bound": F - bound, "rtol": rtol,
-        "tolerance": tol, "mu": mu, "singular": singular, "dual_candidate": best,
+        "bound": bound, "relative_bound": rel, "bound_duality_gap": dual,
+        "bound_subgradient": sub, "objective": F, "lower_bound": F - bound, "rtol": rtol, "atol": atol,
+        "tolerance": tol, "mu": mu, "singular": singular, "dual_candidate": best, "reason": reason, "terms": tdict,
     }
     if per_column:
         figures["per_column"] = per_column
     return CertificateReport(
         name=f"certificate[{step}]", ok=ok, summary=summary, figures=figures, step=step, bound=bound,
-        bound_duality_gap=dual, bound_subgradient=sub, objective=F, lower_bound=F - bound, rtol=rtol,
-        tolerance=tol, mu=mu, singular=singular, per_column=list(per_column or []),
+        bound_duality_gap=dual, bound_subgradient=sub, objective=F, lower_bound=F - bound, rtol=rtol, atol=atol,
+        tolerance=tol, mu=mu, singular=singular, per_column=list(per_column or []), reason=reason, terms=tdict,
     )
+
+
+def _scaled(data: LeastSquaresData, alpha: float, beta: float) -> LeastSquaresData:
+    """The same least-squares data with X/β and (Y, Z)/α (exact for powers of two)."""
+    return LeastSquaresData(data.A / beta, data.Bz / alpha, data.By / alpha, data.cz / alpha**2,
+                            data.cy / alpha**2, data.n_samples, data.form)
+
+
+def _data_scales(data: LeastSquaresData) -> tuple[float, float]:
+    """(α, β): powers of two near the largest |Z|, |Y| entry and the largest |X| entry."""
+    zy = max(float(np.abs(data.Bz).max(initial=0.0)), float(np.abs(data.By).max(initial=0.0)),
+             np.sqrt(max(data.cz, data.cy, 0.0)))
+    return pow2(zy), pow2(float(np.abs(data.A).max(initial=0.0)))
+
+
+def _qr_error(data: LeastSquaresData, smax: float) -> float:
+    """Backward error of the thin-QR compression (Householder QR, Higham Thm 19.4), 0 for raw data."""
+    if data.form != "compressed":
+        return 0.0
+    return SAFETY * max(data.n_samples, data.d) * EPS * smax
+
+
+def _modality_of(q: np.ndarray, sizes: Sequence[int]) -> int:
+    return int(np.argmax([np.linalg.norm(q[g]) for g in modality_slices(sizes)]))
 
 
 class VStepCertifier:
@@ -129,134 +174,169 @@ class VStepCertifier:
         self.data = data
         self.sizes = tuple(int(s) for s in modality_sizes)
         self.lam1, self.lam2 = float(lam1), float(lam2)
-        self.spec = Spectral.of(data.A)
-        self.c0 = data.zz + data.yy
-        # A natural size of V, ‖XᵀZ‖/‖XᵀX‖ (≤ the least-squares V's norm): zero-block
-        # thresholds are relative to it too, so a V that is tiny everywhere (large λ,
+        self.alpha, self.beta = _data_scales(data)
+        self.nd = _scaled(data, self.alpha, self.beta)  # the step in normalised units
+        self.l1n, self.l2n = self.lam1 / (self.alpha * self.beta), self.lam2 / (self.alpha * self.beta)
+        self._absA = np.abs(self.nd.A)
+        raw = Spectral.of(self.nd.A)
+        self.spec = Spectral(raw.P, raw.s, raw.Qt, raw.p, raw.err + _qr_error(data, raw.smax))
+        # A natural size of V, ‖XᵀZ‖/‖X‖² (≤ the least-squares V's norm), in the caller's units:
+        # zero-block thresholds are relative to it too, so a V that is tiny everywhere (large λ,
         # first-order solver) is not mistaken for one with all blocks "non-zero".
-        smax = float(self.spec.s[0]) if self.spec.rank else 1.0
-        self.v_scale = max(float(np.linalg.norm(data.xtz)) / smax**2, 1e-300)
+        smax = self.spec.smax
+        v_n = float(np.linalg.norm(self.nd.A.T @ self.nd.Bz)) / smax / smax if smax > 0 else 0.0
+        self.v_scale = max(v_n * self.alpha / self.beta, 1e-300)
+
+    # --------------------------------------------------------------- helpers
+    def _to_n(self, V: np.ndarray) -> np.ndarray:
+        return V * (self.beta / self.alpha)
 
     def neg_gradient(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """−∇q(V) = −2 Aᵀ[(AV − Bz) + (AVU − By)Uᵀ], in residual form (no cancellation of XᵀZ)."""
-        AV = self.data.A @ V
-        res = (AV - self.data.Bz) + (AV @ U - self.data.By) @ U.T
-        return -2.0 * (self.data.A.T @ res)
+        """−∇q(V) = −2 Aᵀ[(AV − Bz) + (AVU − By)Uᵀ] in the caller's units (residual form)."""
+        return self._neg_gradient_n(self._to_n(V), U) * (self.alpha * self.beta)
 
-    def _gap(self, dual, N, V, U, F, pen, Minv, per_column: bool):
+    def _neg_gradient_n(self, Vn: np.ndarray, U: np.ndarray) -> np.ndarray:
+        return -2.0 * (self.nd.A.T @ self._residual_n(Vn, U))
+
+    def _residual_n(self, Vn: np.ndarray, U: np.ndarray) -> np.ndarray:
+        AV = self.nd.A @ Vn
+        return (AV - self.nd.Bz) + (AV @ U - self.nd.By) @ U.T
+
+    def _kappa(self, dual, j: int, rho: float, cols: slice | None = None) -> tuple[float, str]:
+        """κ ≥ −⟨S_T, V'⟩ on the sublevel set, S_T = S − (its part on the first j directions)."""
         spec, sizes = self.spec, self.sizes
-        delta = dual.S - N  # = ∇q + S: the dual residual, computed without cancellation
-        kappa = 0.0
-        S_r = dual.S
-        a_cols = None
-        if not spec.full_rank:
-            S_n = dual.S - spec.range_part(dual.S)
-            S_r = dual.S - S_n
-            kappa, a_cols = self._null_cost(S_n, dual, U, max(F - self.q_lower(U), 0.0))
-        quad = spec.excess(delta / 2.0, Minv)
-        total = quad + (pen - float(np.sum(S_r * V))) + kappa
-        cols = None
-        if per_column:
-            # M = I (Eq. 3): the problem separates over columns and so does every term.
-            H = (spec.Qt @ (delta / 2.0)) / spec.s[:, None]
-            quad_i = np.sum(H * H, axis=0)
-            pen_i = self.lam1 * RNorm(sizes).block_norms(V).sum(axis=0) - np.sum(S_r * V, axis=0)
-            cols = (quad_i + pen_i).tolist()
-            if kappa > 0:
-                # Column i's own ball: λ1 R(v_i*) ≤ F_i(v_i) − min q_i (constants cz dropped on both sides).
-                F_i = np.sum((self.data.A @ V - self.data.Bz) ** 2, axis=0) + self.lam1 * RNorm(sizes).block_norms(
-                    V
-                ).sum(axis=0)
-                rho_i = np.maximum(F_i - self.q_lower_columns(), 0.0)
-                cols = (np.asarray(cols) + rho_i * np.array([_ratio(x, self.lam1) for x in a_cols])).tolist()
-        return total, cols
-
-    def _ls_point(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """V_LS = G⁺ B M⁻¹ (an unpenalised minimiser of q) and the A-space residual there."""
-        spec, data = self.spec, self.data
-        B = data.xtz + data.xty @ U.T
-        M = np.eye(U.shape[0]) + U @ U.T
-        V_ls = spec.Qt.T @ ((spec.Qt @ B) / spec.s[:, None] ** 2) @ np.linalg.inv(M)
-        AV = data.A @ V_ls
-        return V_ls, (AV - data.Bz) + (AV @ U - data.By) @ U.T
-
-    def q_lower(self, U: np.ndarray) -> float:
-        """A certified lower bound on min_V q(V): q(V_LS) minus its own exact excess."""
-        V_ls, res = self._ls_point(U)
-        AV = self.data.A @ V_ls
-        q = float(np.sum((AV - self.data.Bz) ** 2) + np.sum((AV @ U - self.data.By) ** 2)) + self.data.cz + self.data.cy
-        M = np.eye(U.shape[0]) + U @ U.T
-        exc = self.spec.excess(self.data.A.T @ res, np.linalg.inv(M))
-        return q - exc - ROUNDING * max(1.0, self.c0)
-
-    def q_lower_columns(self) -> np.ndarray:
-        """Per-column lower bounds on min ‖A v − Bz_i‖² (U = 0, Eq. 3; constants excluded)."""
-        U0 = np.zeros((self.data.c, 1))
-        V_ls, res = self._ls_point(U0)
-        q = np.sum((self.data.A @ V_ls - self.data.Bz) ** 2, axis=0)
-        H = (self.spec.Qt @ (self.data.A.T @ res)) / self.spec.s[:, None]
-        return q - np.sum(H * H, axis=0) - ROUNDING * max(1.0, self.c0)
-
-    def _null_cost(self, S_n: np.ndarray, dual, U: np.ndarray, F: float) -> tuple[float, np.ndarray]:
-        """κ ≥ −⟨S_n, V*⟩, writing S_n = A_n + Γ_n Uᵀ in the cheapest of three ways.
-
-        ``F`` here is the radius F_U(V) − min q, which bounds λ1 R(V*) + λ2 A(V*, U)
-        because F_U(V) ≥ F_U(V*) ≥ min q + λ1 R(V*) + λ2 A(V*, U).
-
-        (i) all of S_n as an R-part, (ii) all as an A-part (Γ_n = S_n (Uᵀ)⁺ when exact),
-        (iii) the null parts of the candidate's own R- and A-parts. Each is valid; the
-        smallest is used. Also returns the per-column R-part norms of (i) for Eq. (3).
-        """
-        sizes, spec = self.sizes, self.spec
+        sl = slice(None) if cols is None else cols
+        A_T = dual.A_part[:, sl] - spec.range_part(dual.A_part[:, sl], j)
+        G_T = dual.Gamma - spec.range_part(dual.Gamma, j) if cols is None else np.zeros_like(dual.Gamma)
+        if not (np.any(A_T) or np.any(G_T)):
+            return 0.0, ""
         rn = RNorm(sizes)
-        a_cols = rn.block_norms(S_n).max(axis=0, initial=0.0)
-        options = [F * _ratio(float(a_cols.max(initial=0.0)), self.lam1)]
-        if self.lam2 > 0 and U.size:
-            G_n = S_n @ np.linalg.pinv(U.T)
-            if np.linalg.norm(G_n @ U.T - S_n) <= 1e-12 * max(1.0, float(np.linalg.norm(S_n))):
-                b = max(float(np.linalg.norm(G_n[g])) for g in modality_slices(sizes))
-                options.append(F * _ratio(b, self.lam2))
-        A_n = dual.A_part - spec.range_part(dual.A_part)
-        G_n = dual.Gamma - spec.range_part(dual.Gamma)
-        a = float(rn.block_norms(A_n).max(initial=0.0))
-        b = float(max((np.linalg.norm(G_n[g]) for g in modality_slices(sizes)), default=0.0))
-        options.append(F * max(_ratio(a, self.lam1), _ratio(b, self.lam2)))
-        return min(options), a_cols
+        a = float(rn.block_norms(A_T).max(initial=0.0)) * (1 + 4 * EPS)
+        b = float(max((np.linalg.norm(G_T[g]) for g in modality_slices(sizes)), default=0.0)) * (1 + 4 * EPS)
+        opts = [rho * max(_ratio(a, self.l1n), _ratio(b, self.l2n))]
+        if cols is None and b > 0 and self.l1n > 0:
+            # Or charge all of S_T to the R-norm ball.
+            S_T = dual.S - spec.range_part(dual.S, j)
+            opts.append(rho * _ratio(float(rn.block_norms(S_T).max(initial=0.0)) * (1 + 4 * EPS), self.l1n))
+        kappa = min(opts)
+        if np.isfinite(kappa):
+            return kappa, ""
+        return kappa, self._flat_reason(dual.S[:, sl] if cols is None else dual.S[:, sl], j)
+
+    def _flat_reason(self, S: np.ndarray, j: int) -> str:
+        spec = self.spec
+        St = spec.Qt[j:] @ S
+        if St.size and np.any(St):
+            l = j + int(np.argmax(np.linalg.norm(St, axis=1)))
+            q, sv = spec.Qt[l], float(spec.s[l])
+            where = f"singular value {sv * self.beta:.3g} ({sv / spec.smax:.1e} relative)"
+        else:  # the weight is on the structural null space (d > n)
+            Sn = S - spec.range_part(S)
+            q = Sn[:, int(np.argmax(np.linalg.norm(Sn, axis=0)))]
+            where = "the null space of X"
+        j_mod = _modality_of(q, self.sizes)
+        return (f"a direction of the design mostly in modality {j_mod} ({where}) has no certified curvature, "
+                f"and the dual candidate's weight on it is not paid for by a penalty (lam1 = {self.lam1:g}, "
+                f"lam2 = {self.lam2:g})")
+
+    def _bound(self, dual, Vn, U, W, m, R_M, pen, rho, q_val, cols: slice | None = None) -> SplitBound:
+        """The duality-gap bound for one dual candidate (normalised units)."""
+        spec = self.spec
+        sl = slice(None) if cols is None else cols
+        S = dual.S[:, sl]
+        Rt = spec.P.T @ R_M[:, sl] @ W
+        St = spec.Qt @ S @ W
+        Vt = spec.Qt @ Vn[:, sl] @ W
+        nU = float(np.linalg.norm(U))
+        nV = float(np.linalg.norm(Vn[:, sl]))
+        g = _gamma(*Vn.shape, U.shape[1], spec.P.shape[0])
+        amp = 1.0 + nU * nU
+        # Rounding of R_M, component-wise (|A||V|(I + |U||U|ᵀ) + |Bz| + |By||U|ᵀ), so that column
+        # scalings of X do not inflate it, plus the rounding of its projection.
+        aU = np.abs(U)
+        absAV = self._absA @ np.abs(Vn[:, sl])
+        dR = g * (float(np.linalg.norm(absAV + (self._absA @ np.abs(Vn)) @ aU @ aU.T[:, sl]))
+                  + float(np.linalg.norm(np.abs(self.nd.Bz[:, sl]) + np.abs(self.nd.By) @ aU.T[:, sl]))
+                  + float(np.linalg.norm(R_M[:, sl])))
+        dG = 2.0 * spec.err * float(np.linalg.norm(R_M[:, sl]))
+        dS = g * (float(np.linalg.norm(np.abs(dual.Gamma) @ aU.T[:, sl])) + float(np.linalg.norm(S)))
+        d_pen = g * (pen + float(np.sum(np.abs(S * Vn[:, sl]))))
+        radius = (rho / self.l1n if self.l1n > 0 else float("inf")) + nV
+        return split_bound(spec, m, Rt, St, Vt, pen, lambda j: self._kappa(dual, j, rho, cols), dR, dG, dS, d_pen,
+                           radius, q_val, spec.err, amp)
 
     def certify(
-        self, V: np.ndarray, U: np.ndarray, rtol: float = DEFAULT_RTOL, step: str = "v_step"
+        self, V: np.ndarray, U: np.ndarray, rtol: float = DEFAULT_RTOL, step: str = "v_step", atol: float = 0.0
     ) -> CertificateReport:
-        sizes, lam1, lam2 = self.sizes, self.lam1, self.lam2
-        terms = objective_terms(V, U, self.data, sizes, lam1, lam2)
-        F = terms.total
-        pen = lam1 * terms.r_norm + lam2 * terms.a_norm
-        allowance = ROUNDING * max(1.0, abs(F), self.c0)
-        N = self.neg_gradient(V, U)
-        c = V.shape[1]
-        M = np.eye(c) + U @ U.T
-        Minv = np.linalg.inv(M)
+        sizes = self.sizes
+        Vn = self._to_n(V)
+        a2 = self.alpha * self.alpha
+        with np.errstate(over="ignore", invalid="ignore"):
+            terms = objective_terms(Vn, U, self.nd, sizes, self.l1n, self.l2n)
+            Fn = terms.total
+        F = Fn * a2 if np.isfinite(Fn) else float("inf")
+        if not np.isfinite(F):
+            return _finish(step, F, np.inf, np.inf, rtol, atol, 0.0, not self.spec.full_rank, "", None)
+        pen = self.l1n * terms.r_norm + self.l2n * terms.a_norm
+        q_val = Fn - pen - self.nd.cz - self.nd.cy  # q minus its constant: ‖AV − Bz‖² + ‖AVU − By‖²
+        rho = (Fn - self.nd.cz - self.nd.cy) * (1 + _gamma(*Vn.shape, U.shape[1]))
+        N = self._neg_gradient_n(Vn, U)
+        R_M = self._residual_n(Vn, U)
+        mu_uu, W = np.linalg.eigh(U @ U.T)
+        m = 1.0 + np.maximum(mu_uu, 0.0)
         per_column = step == "representation"
-        scale = max(float(RNorm(sizes).block_norms(V).max(initial=0.0)),
-                    float(ANorm(sizes).block_norms(V, U).max(initial=0.0)), self.v_scale)
-        best, best_name, best_cols = float("inf"), "", None
-        for variant in ("clip", "direction"):
-            for t in THRESHOLDS:
-                dual = v_step_dual(N, V, U, sizes, lam1, lam2, variant=variant, threshold=t * scale)
-                val, cols = self._gap(dual, N, V, U, F, pen, Minv, per_column)
-                if val < best:
-                    best, best_name, best_cols = val, f"{variant}@{t:g}", cols
-        sub_dual = v_step_dual(N, V, U, sizes, lam1, lam2, exact_subgradient=True)
-        val, cols = self._gap(sub_dual, N, V, U, F, pen, Minv, per_column)
-        if val < best:
-            best, best_name, best_cols = val, "subgradient", cols
-        lam_min_uu = float(np.linalg.eigvalsh(U @ U.T).min()) if U.size else 0.0
-        mu = 2.0 * self.spec.lambda_min * (1.0 + max(lam_min_uu, 0.0))
+        scale = max(float(RNorm(sizes).block_norms(Vn).max(initial=0.0)),
+                    float(ANorm(sizes).block_norms(Vn, U).max(initial=0.0)), self.v_scale * self.beta / self.alpha)
+        cands = [(f"{variant}@{t:g}", dict(variant=variant, threshold=t * scale))
+                 for variant in ("clip", "direction") for t in THRESHOLDS]
+        cands.append(("subgradient", dict(exact_subgradient=True)))
+        best, best_name, best_cols, sub_dual = None, "", None, None
+        for name, kw in cands:
+            dual = v_step_dual(N, Vn, U, sizes, self.l1n, self.l2n, **kw)
+            if name == "subgradient":
+                sub_dual = dual
+            if per_column:
+                # Eq. (3): c independent group lassos; each column has its own sublevel set.
+                col_terms = []
+                for i in range(Vn.shape[1]):
+                    cs = slice(i, i + 1)
+                    pen_i = self.l1n * float(RNorm(sizes).block_norms(Vn[:, cs]).sum())
+                    res_i = self.nd.A @ Vn[:, cs] - self.nd.Bz[:, cs]
+                    q_i = float(np.sum(res_i**2))
+                    rho_i = (q_i + pen_i) * (1 + _gamma(*Vn.shape))
+                    col_terms.append(self._bound(dual, Vn, U, np.eye(1), np.ones(1), R_M, pen_i, rho_i, q_i, cs))
+                total = sum(t.total for t in col_terms)
+                sb = col_terms[int(np.argmax([t.total for t in col_terms]))]
+                sb = SplitBound(total, sum(t.penalty_gap for t in col_terms), sum(t.curved for t in col_terms),
+                                sum(t.flat for t in col_terms), sum(t.kappa for t in col_terms),
+                                sum(t.perturbation for t in col_terms), sb.curved_directions,
+                                next((t.reason for t in col_terms if t.reason), ""))
+                cols = [t.total * a2 for t in col_terms]
+            else:
+                sb, cols = self._bound(dual, Vn, U, W, m, R_M, pen, rho, q_val), None
+            if best is None or sb.total < best.total:
+                best, best_name, best_cols = sb, name, cols
+        # Strong convexity, on the exact subgradient (∞ unless every direction is certified curved).
+        mu_n = 2.0 * self.spec.lambda_min * float(m.min())
         g = sub_dual.S - N
-        sub = float(np.sum(g * g)) / (2.0 * mu) if mu > 0 else float("inf")
-        if best_cols is not None:
-            best_cols = [x + allowance / len(best_cols) for x in best_cols]
-        return _finish(step, F, best + allowance, sub + allowance, rtol, mu, not self.spec.full_rank,
-                       best_name, best_cols)
+        dG = 2.0 * self.spec.smax * best_dual_err(self, Vn, U, R_M) + _gamma(*Vn.shape) * float(np.linalg.norm(g))
+        sub = (float(np.linalg.norm(g)) + dG) ** 2 / (2.0 * mu_n) if mu_n > 0 else float("inf")
+        return _finish(step, F, best.total * a2, sub * a2, rtol, atol, mu_n * self.beta**2, not self.spec.full_rank,
+                       best_name, _rescale_terms(best, a2), best.reason, best_cols)
+
+
+def best_dual_err(cert: VStepCertifier, Vn: np.ndarray, U: np.ndarray, R_M: np.ndarray) -> float:
+    """Norm-wise error bound of the computed residual R_M (rounding and data perturbation)."""
+    nU, nV = float(np.linalg.norm(U)), float(np.linalg.norm(Vn))
+    g = _gamma(*Vn.shape, U.shape[1], cert.spec.P.shape[0])
+    amp = 1.0 + nU * nU
+    return (g * (cert.spec.smax * nV * amp + float(np.linalg.norm(cert.nd.Bz)) + float(np.linalg.norm(cert.nd.By)) * nU
+                 + float(np.linalg.norm(R_M))) + cert.spec.err * nV * amp)
+
+
+def _rescale_terms(sb: SplitBound, f: float) -> SplitBound:
+    return SplitBound(sb.total * f, sb.penalty_gap * f, sb.curved * f, sb.flat * f, sb.kappa * f,
+                      sb.perturbation * f, sb.curved_directions, sb.reason)
 
 
 class UStepCertifier:
@@ -267,68 +347,100 @@ class UStepCertifier:
         self.sizes = tuple(int(s) for s in modality_sizes)
         self.lam2 = float(lam2)
         self.V = V
-        self.AV = data.A @ V
-        self.spec = Spectral.of(self.AV)
+        self.alpha, self.beta = _data_scales(data)
+        self.nd = _scaled(data, self.alpha, self.beta)
+        self.Vn = V * (self.beta / self.alpha)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.AV = self.nd.A @ self.Vn
+        self.finite = bool(np.all(np.isfinite(self.AV)))
+        # |A||V|: the component-wise rounding bound of AV, which is also the design's own error.
+        self._absAV = np.abs(self.nd.A) @ np.abs(self.Vn)
+        self.l2n = self.lam2 / (self.alpha * self.beta)
+        if self.finite:
+            sA = float(np.linalg.norm(self.nd.A, 2))
+            nV = float(np.linalg.norm(self.Vn))
+            # AV carries the rounding of the product and the data perturbation of A (QR and SVD-level).
+            e_A = (SAFETY * max(self.nd.A.shape) * EPS * sA + _qr_error(data, sA)) * nV
+            self.spec = Spectral.of(self.AV, extra_err=_gamma(self.nd.d) * float(np.linalg.norm(self._absAV, 2)) + e_A)
+        else:
+            self.spec = Spectral(np.zeros((1, 0)), np.zeros(0), np.zeros((0, V.shape[1])), V.shape[1], 0.0)
 
     def objective(self, U: np.ndarray) -> float:
-        """‖XVU − Y‖² + λ2 ‖VU‖_A: the U-dependent part of Eq. (4)."""
-        return float(np.sum((self.AV @ U - self.data.By) ** 2) + self.data.cy
-                     + self.lam2 * ANorm(self.sizes).value(self.V, U))
+        """‖XVU − Y‖² + λ2 ‖VU‖_A: the U-dependent part of Eq. (4), in the caller's units."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            f = (float(np.sum((self.AV @ U - self.nd.By) ** 2)) + self.nd.cy
+                 + self.l2n * ANorm(self.sizes).value(self.Vn, U))
+        return f * self.alpha**2 if np.isfinite(f) else float("inf")
 
-    def q_lower(self) -> float:
-        """Certified lower bound on min_U ‖AVU − By‖² + cy (least squares minus its exact excess)."""
+    def _kappa(self, dual, j: int, rho: float) -> tuple[float, str]:
         spec = self.spec
-        U_ls = spec.Qt.T @ ((spec.Qt @ (self.AV.T @ self.data.By)) / spec.s[:, None] ** 2)
-        res = self.AV @ U_ls - self.data.By
-        exc = spec.excess(self.AV.T @ res)
-        return float(np.sum(res**2)) + self.data.cy - exc - ROUNDING * max(1.0, self.data.yy)
+        S_T = dual.S - spec.range_part(dual.S, j)
+        if not np.any(S_T):
+            return 0.0, ""
+        # Write S_T = VᵀΓ_T (least squares): then −⟨S_T, U'⟩ = −⟨Γ_T, VU'⟩ ≤ max_j ‖Γ_T[g_j]‖ · A(V, U').
+        G_T = np.linalg.lstsq(self.Vn.T, S_T, rcond=None)[0]
+        miss = float(np.linalg.norm(self.Vn.T @ G_T - S_T))
+        scale = float(np.linalg.norm(self.Vn)) * float(np.linalg.norm(G_T)) + float(np.linalg.norm(S_T))
+        if miss <= _gamma(*self.Vn.shape) * scale:
+            b = max(float(np.linalg.norm(G_T[g])) for g in modality_slices(self.sizes)) * (1 + 4 * EPS)
+            kappa = rho * _ratio(b, self.l2n)
+            if np.isfinite(kappa):
+                return kappa, ""
+        l = j + int(np.argmax(np.linalg.norm(spec.Qt[j:] @ S_T, axis=1))) if j < spec.s.size else 0
+        sv = float(spec.s[l]) if spec.s.size else 0.0
+        return float("inf"), (f"direction {l} of the U-step design XV (singular value {sv * self.alpha:.3g}, "
+                              f"{sv / max(spec.smax, 1e-300):.1e} relative) has no certified curvature and the dual "
+                              f"candidate's weight on it is not paid for by the A-norm (lam2 = {self.lam2:g})")
 
-    def _gap(self, dual, N, U, F, pen) -> float:
-        delta = dual.S - N
-        S_r = dual.S
-        kappa = 0.0
-        if not self.spec.full_rank:
-            S_n = dual.S - self.spec.range_part(dual.S)
-            if np.any(S_n):
-                # S_n lies in range(Vᵀ); write it as VᵀΓ'' to bound ⟨S_n, U*⟩ by the A-norm ball.
-                G2 = np.linalg.lstsq(self.V.T, S_n, rcond=None)[0]
-                miss = float(np.linalg.norm(self.V.T @ G2 - S_n))
-                if miss > 1e-10 * max(1.0, float(np.linalg.norm(S_n))):
-                    kappa = float("inf")
-                else:
-                    b = max(float(np.linalg.norm(G2[g])) for g in modality_slices(self.sizes))
-                    kappa = max(F - self.q_lower(), 0.0) * _ratio(b, self.lam2)
-                S_r = dual.S - S_n
-        quad = self.spec.excess(delta / 2.0)
-        return quad + (pen - float(np.sum(S_r * U))) + kappa
+    def _bound(self, dual, U, R, pen, rho, q_val) -> SplitBound:
+        spec = self.spec
+        Rt = spec.P.T @ R
+        St = spec.Qt @ dual.S
+        Ut = spec.Qt @ U
+        g = _gamma(*self.Vn.shape, U.shape[1], spec.P.shape[0])
+        dR = g * (float(np.linalg.norm(self._absAV @ np.abs(U) + np.abs(self.nd.By))) + float(np.linalg.norm(R)))
+        dG = 2.0 * spec.err * float(np.linalg.norm(R))
+        dS = g * (float(np.linalg.norm(np.abs(self.Vn.T) @ np.abs(dual.Gamma))) + float(np.linalg.norm(St)))
+        d_pen = g * (pen + float(np.sum(np.abs(dual.S * U))))
+        return split_bound(spec, np.ones(U.shape[1]), Rt, St, Ut, pen, lambda j: self._kappa(dual, j, rho), dR, dG,
+                           dS, d_pen, float("inf"), q_val, spec.err, 1.0)
 
-    def certify(self, U: np.ndarray, rtol: float = DEFAULT_RTOL) -> CertificateReport:
-        V, sizes, lam2 = self.V, self.sizes, self.lam2
+    def certify(self, U: np.ndarray, rtol: float = DEFAULT_RTOL, atol: float = 0.0) -> CertificateReport:
+        sizes, a2 = self.sizes, self.alpha**2
         F = self.objective(U)
-        pen = lam2 * ANorm(sizes).value(V, U)
-        allowance = ROUNDING * max(1.0, abs(F), self.data.yy)
-        N = -2.0 * (self.AV.T @ (self.AV @ U - self.data.By))
-        smax = float(self.spec.s[0]) if self.spec.rank else 1.0
-        w_scale = float(np.linalg.norm(self.AV.T @ self.data.By)) / smax**2 * float(np.linalg.norm(V))
-        scale = max(float(ANorm(sizes).block_norms(V, U).max(initial=0.0)), w_scale, 1e-300)
-        best, best_name = float("inf"), ""
+        if not (np.isfinite(F) and self.finite):
+            return _finish("u_step", float("inf"), np.inf, np.inf, rtol, atol, 0.0, True, "", None)
+        Fn = F / a2
+        pen = self.l2n * ANorm(sizes).value(self.Vn, U)
+        R = self.AV @ U - self.nd.By
+        q_val = float(np.sum(R**2))
+        rho = (Fn - self.nd.cy) * (1 + _gamma(*self.Vn.shape, U.shape[1]))
+        N = -2.0 * (self.AV.T @ R)
+        smax = self.spec.smax
+        w_scale = (float(np.linalg.norm(self.AV.T @ self.nd.By)) / smax / smax * float(np.linalg.norm(self.Vn))
+                   if smax > 0 else 0.0)
+        scale = max(float(ANorm(sizes).block_norms(self.Vn, U).max(initial=0.0)), w_scale, 1e-300)
+        best, best_name = None, ""
         for t in THRESHOLDS:
-            val = self._gap(u_step_dual(N, V, U, sizes, lam2, threshold=t * scale), N, U, F, pen)
-            if val < best:
-                best, best_name = val, f"fit@{t:g}"
-        sub_dual = u_step_dual(N, V, U, sizes, lam2, exact_subgradient=True)
-        val = self._gap(sub_dual, N, U, F, pen)
-        if val < best:
-            best, best_name = val, "subgradient"
+            sb = self._bound(u_step_dual(N, self.Vn, U, sizes, self.l2n, threshold=t * scale), U, R, pen, rho, q_val)
+            if best is None or sb.total < best.total:
+                best, best_name = sb, f"fit@{t:g}"
+        sub_dual = u_step_dual(N, self.Vn, U, sizes, self.l2n, exact_subgradient=True)
+        sb = self._bound(sub_dual, U, R, pen, rho, q_val)
+        if sb.total < best.total:
+            best, best_name = sb, "subgradient"
         mu = 2.0 * self.spec.lambda_min
         g = sub_dual.S - N
-        sub = float(np.sum(g * g)) / (2.0 * mu) if mu > 0 else float("inf")
-        return _finish("u_step", F, best + allowance, sub + allowance, rtol, mu, not self.spec.full_rank, best_name)
+        dG = 2.0 * smax * _gamma(*self.Vn.shape, U.shape[1]) * (smax * float(np.linalg.norm(U))
+                                                                  + float(np.linalg.norm(self.nd.By)))
+        sub = (float(np.linalg.norm(g)) + dG) ** 2 / (2.0 * mu) if mu > 0 else float("inf")
+        return _finish("u_step", F, best.total * a2, sub * a2, rtol, atol, mu * self.alpha**2,
+                       not self.spec.full_rank, best_name, _rescale_terms(best, a2), best.reason)
 
 
 def certify_v_step(
     V: object, U: object, X: object, Y: object, Z: object, modality_sizes: Sequence[int],
-    lam1: float, lam2: float, *, rtol: float = DEFAULT_RTOL,
+    lam1: float, lam2: float, *, rtol: float = DEFAULT_RTOL, atol: float = 0.0,
 ) -> CertificateReport:
     """Certify V for the V-step min_V F(V, U) of Eq. (4) (U fixed).
 
@@ -336,7 +448,7 @@ def certify_v_step(
     ----------
     V : (d, c); U : (c, r); X : (n, d); Y : (n, r) or (n,); Z : (n, c) one-hot or (n,) labels.
     modality_sizes, lam1, lam2 : as in Eq. (4).
-    rtol : ``ok`` iff ``bound <= rtol · max(1, |F(V, U)|)``.
+    rtol, atol : ``ok`` iff ``bound <= rtol · |F(V, U)| + atol`` (``atol`` is an explicit absolute floor).
 
     Returns
     -------
@@ -347,12 +459,12 @@ def certify_v_step(
     sizes, l1, l2 = sizes_and_lambdas(modality_sizes, data.d, lam1, lam2)
     Vm = as_block(V, "V", (data.d, data.c))
     Um = as_block(U, "U", (data.c, data.r))
-    return VStepCertifier(data, sizes, l1, l2).certify(Vm, Um, rtol)
+    return VStepCertifier(data, sizes, l1, l2).certify(Vm, Um, rtol, atol=atol)
 
 
 def certify_u_step(
     V: object, U: object, X: object, Y: object, modality_sizes: Sequence[int], lam2: float,
-    *, rtol: float = DEFAULT_RTOL,
+    *, rtol: float = DEFAULT_RTOL, atol: float = 0.0,
 ) -> CertificateReport:
     """Certify U for the U-step min_U ‖XVU − Y‖² + λ2 ‖VU‖_A (V fixed).
 
@@ -364,11 +476,12 @@ def certify_u_step(
     sizes, _, l2 = sizes_and_lambdas(modality_sizes, data.d, 0.0, lam2)
     Vm = as_block(Vm, "V", (data.d, Vm.shape[1]))
     Um = as_block(U, "U", (Vm.shape[1], data.r))
-    return UStepCertifier(data, sizes, l2, Vm).certify(Um, rtol)
+    return UStepCertifier(data, sizes, l2, Vm).certify(Um, rtol, atol)
 
 
 def certify_representation(
     V: object, X: object, Z: object, modality_sizes: Sequence[int], lam1: float, *, rtol: float = DEFAULT_RTOL,
+    atol: float = 0.0,
 ) -> CertificateReport:
     """Certify V for Eq. (3), min_V ‖XV − Z‖² + λ1 ‖V‖_R (Eq. 1 when λ1 = 0).
 
@@ -378,4 +491,5 @@ def certify_representation(
     data = least_squares_data(X, None, Z)  # Y = 0 and U = 0: the V-step objective is Eq. (3)
     sizes, l1, _ = sizes_and_lambdas(modality_sizes, data.d, lam1, 0.0)
     Vm = as_block(V, "V", (data.d, data.c))
-    return VStepCertifier(data, sizes, l1, 0.0).certify(Vm, np.zeros((data.c, 1)), rtol, step="representation")
+    return VStepCertifier(data, sizes, l1, 0.0).certify(Vm, np.zeros((data.c, 1)), rtol, step="representation",
+                                                       atol=atol)

@@ -20,6 +20,10 @@ U-step (V fixed). λ2 Σ_j ‖V^jU‖_F ≥ ⟨VᵀΓ, U⟩ for ‖Γ_j‖_F ≤
 
 What counts as a "zero" block is a heuristic threshold; every candidate is feasible
 whatever the threshold, so the certificates try several and keep the smallest bound.
+
+Feasibility in floating point: a block rescaled to norm λ has computed norm λ(1 ± a few u),
+so every block is shrunk by the factor ``SHRINK = 1 − 16u``, which makes the stored parts
+feasible exactly; S is their product, whose rounding the certificates charge separately.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ import numpy as np
 
 from ..tral.groups import modality_slices
 from ..tral.norms import ball_constrained_lstsq
+
+SHRINK = 1.0 - 16.0 * float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,8 @@ def v_step_dual(
                 A_part[g, i] = fixed[:, i]
             else:
                 A_part[g, i] = _clip(rem[:, i], lam1)
+    A_part *= SHRINK
+    Gamma *= SHRINK
     S = A_part + Gamma @ U.T
     name = "subgradient" if exact_subgradient else variant
     return VDual(A_part, Gamma, S, name, thr)
@@ -149,4 +157,5 @@ def u_step_dual(
         Gamma[rows] = fit
         for j in zero:
             Gamma[slices[j]] = _clip(Gamma[slices[j]], lam2)
+    Gamma *= SHRINK
     return UDual(Gamma, V.T @ Gamma, thr)

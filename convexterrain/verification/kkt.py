@@ -123,9 +123,11 @@ def kkt_v_step_from(
     if V.size <= MAX_DENSE:
         Delta = _active_set_newton(cert, V, U, g, thr)
     else:
-        spec = cert.spec
-        # Δ = ½ G⁺ g M⁻¹ through the SVD of A (G⁺ = Qᵀ diag(1/s²) Q): smooth part only.
-        Delta = 0.5 * spec.Qt.T @ ((spec.Qt @ g) / spec.s[:, None] ** 2) @ M_inv
+        # Δ = ½ G⁺ g M⁻¹ through the SVD of A (G⁺ = Qᵀ diag(1/s²) Q): smooth part only, on the
+        # numerically resolved directions (a diagnostic, not a bound). The SVD is of X/β.
+        s, Qt = cert.spec.numerical()
+        s = s * cert.beta
+        Delta = 0.5 * Qt.T @ ((Qt @ g) / s[:, None] ** 2) @ M_inv
     v_norm = max(float(np.linalg.norm(V)), 1e-300)
     rows = []
     for j, sl in enumerate(modality_slices(sizes)):

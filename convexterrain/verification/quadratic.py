@@ -1,80 +1,211 @@
-"""The smooth part of a TRAL block step as a quadratic, and its exact excess over its minimum.
+"""The smooth part of a TRAL block step, its spectral split and the floating-point model (§7).
 
-Both convex block steps of Eq. (4) have the form
+Both convex block steps of Eq. (4) have a smooth part
 
-    f(X) = ‖D X M^{1/2}‖²-type quadratic + linear,   Hessian 2 (M ⊗ DᵀD),
+    q(X) = ‖D X − B‖²-type quadratic,   ∇q(X) = 2 Dᵀ R_M,   Hessian 2 (M ⊗ DᵀD),
 
-with D = A (the least-squares design, k × d) and M = I + UUᵀ for the V-step, and D = AV,
-M = I for the U-step (docs/mathematics.md §7). For a dual candidate S the certificate needs
+with D = A (the least-squares design, k × d), M = I + UUᵀ and R_M = (AV − Bz) + (AVU − By)Uᵀ
+for the V-step, and D = AV, M = I, R_M = AVU − By for the U-step (docs/mathematics.md §7).
+With the thin SVD D = P diag(s) Qᵀ and the eigenvectors w_a of M (eigenvalues m_a), the
+Hessian is diagonal in the basis q_l ⊗ w_a with eigenvalues 2 s_l² m_a, and for a dual
+candidate S the inner infimum of the Fenchel bound separates over these directions:
 
-    q(X) + ⟨S, X⟩ − inf_X' [q(X') + ⟨S, X'⟩] = ⟨E, (DᵀD)⁺ E M⁻¹⟩,   E = (∇q(X) + S)/2,
+    inf_Δ ⟨∇q + S, Δ⟩ + ½⟨Δ, HΔ⟩ = −Σ_{l,a} (2 s_l ρ_la + σ_la)² / (4 s_l² m_a),
 
-which is finite only when S (hence E) lies in the range of DᵀD. :class:`Spectral` holds
-the thin SVD of D that evaluates this without forming (DᵀD)⁻¹ (so the condition number
-of X is not squared) and splits any matrix into its range and null-space parts.
+where ρ = PᵀR_M W and σ = QᵀSW are the coordinates of R_M and S. :func:`split_bound` splits
+the directions into *curved* ones (C), charged by this formula, and *flat* ones (T), where
+S's component is paid for by the penalty (``kappa``) and q's own decrease is bounded by
+Σ_T ρ_la²/m_a, which needs no division by s_l. Nothing is dropped: a direction is either
+curved or paid for, and directions whose singular value is not resolved by the SVD (s_l ≤
+the backward error) are always flat.
+
+Floating-point model. LAPACK's SVD and Householder QR are backward stable: the computed
+factors are exact for a matrix within ``p · u · ‖D‖₂`` of D (u the unit roundoff, p a modest
+function of the dimensions). We take p = ``SAFETY`` · max(rows, columns) and use
+s_l − err (``Spectral.s_low``) as the curvature of direction l, so the charged excess grows
+like (s_l/(s_l − err))² ≈ 1 + 2 cond · p u: the allowance grows with the conditioning.
+Rounding in the residual, the gradient and the dual candidate is bounded norm-wise by
+γ = SAFETY · (sum of the dimensions) · u times the magnitudes involved (see
+:func:`split_bound`); none of this relies on an absolute floor.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+EPS = float(np.finfo(float).eps)
+#: Safety factor on the textbook backward-error constants (Higham, *Accuracy and Stability*,
+#: Thm 19.4 for Householder QR, §20 for the SVD): the constants there are "modest" multiples
+#: of the dimensions; 8 covers them with room.
+SAFETY = 8.0
+#: Relative singular-value levels at which a split between curved and flat directions is tried.
+SPLIT_LEVELS = (1e-13, 1e-11, 1e-9, 1e-7, 1e-5, 1e-3)
+
+
+def pow2(x: float) -> float:
+    """The power of two nearest to ``x`` (1 for 0 or non-finite): an exact scaling factor."""
+    if not np.isfinite(x) or x <= 0:
+        return np.float64(1.0)
+    return np.float64(2.0) ** np.round(np.log2(x))  # numpy floats: a product that overflows is inf, not an error
+
 
 @dataclass(frozen=True)
 class Spectral:
-    """Thin SVD ``D = P diag(s) Qt`` of a design matrix, truncated at its numerical rank.
+    """Thin SVD ``D = P diag(s) Qt`` of a design matrix, with its backward-error bound.
 
     Attributes
     ----------
-    s : (l,) singular values above ``rank_tol``; Qt : (l, p) right singular vectors.
-    p : number of columns of D; rank_tol : the truncation threshold used.
+    P : (k, l) left singular vectors; s : (l,) singular values, descending; Qt : (l, p).
+    p : number of columns of D (``p − l`` directions are structurally null).
+    err : bound on ‖D − P diag(s) Qt‖₂ plus any error of D itself (``extra_err``).
 
     Notes
     -----
-    Directions with σ ≤ ``rank_tol = σ_max · max(k, p) · eps`` (numpy's matrix-rank
-    rule) are treated as exact null directions of DᵀD. On them q is constant to
-    rounding, so the dual candidate's component there is moved to the null-space part,
-    which the certificates pay for explicitly (see :mod:`.certificates`).
+    No singular value is truncated. Directions with ``s_l ≤ err`` are not resolved by the
+    factorisation; the certificates never use their curvature (``s_low`` is 0 there).
     """
 
+    P: np.ndarray
     s: np.ndarray
     Qt: np.ndarray
     p: int
-    rank_tol: float
+    err: float
 
     @classmethod
-    def of(cls, D: np.ndarray) -> Spectral:
-        _, s, Qt = np.linalg.svd(D, full_matrices=False)
-        tol = float(s.max(initial=0.0) * max(D.shape) * np.finfo(float).eps)
-        keep = s > tol
-        return cls(s[keep], Qt[keep], D.shape[1], tol)
+    def of(cls, D: np.ndarray, extra_err: float = 0.0) -> Spectral:
+        P, s, Qt = np.linalg.svd(D, full_matrices=False)
+        smax = float(s[0]) if s.size else 0.0
+        return cls(P, s, Qt, D.shape[1], SAFETY * max(D.shape) * EPS * smax + float(extra_err))
+
+    @property
+    def smax(self) -> float:
+        return float(self.s[0]) if self.s.size else 0.0
+
+    @property
+    def s_low(self) -> np.ndarray:
+        """Certified lower bounds on the singular values: ``max(s − err, 0)``."""
+        return np.maximum(self.s - self.err, 0.0)
 
     @property
     def rank(self) -> int:
-        return int(self.s.size)
+        """Number of singular values resolved by the factorisation (``s_low > 0``)."""
+        return int(np.count_nonzero(self.s_low > 0))
 
     @property
     def full_rank(self) -> bool:
-        """Whether DᵀD is non-singular (every direction is curved)."""
+        """Whether every direction has certified curvature."""
         return self.rank == self.p
 
     @property
     def lambda_min(self) -> float:
-        """Smallest eigenvalue of DᵀD: σ_min² if non-singular, else 0."""
-        return float(self.s[-1] ** 2) if self.full_rank and self.rank else 0.0
+        """Certified lower bound on the smallest eigenvalue of DᵀD (0 if not full rank)."""
+        return float(self.s_low[-1] ** 2) if self.full_rank and self.s.size else 0.0
 
-    def range_part(self, X: np.ndarray) -> np.ndarray:
-        """Orthogonal projection of the columns of X (p × ·) onto range(DᵀD)."""
-        if self.full_rank:
-            return X
-        return self.Qt.T @ (self.Qt @ X)
+    def numerical(self) -> tuple[np.ndarray, np.ndarray]:
+        """(s, Qt) truncated at numpy's matrix-rank rule, for diagnostics (Newton steps), never for bounds."""
+        keep = self.s > self.smax * max(self.P.shape[0], self.p) * EPS
+        return self.s[keep], self.Qt[keep]
 
-    def excess(self, E: np.ndarray, Minv: np.ndarray | None = None) -> float:
-        """``⟨E, (DᵀD)⁺ E M⁻¹⟩`` for E in range(DᵀD) (its null part is ignored).
+    def range_part(self, X: np.ndarray, j: int | None = None) -> np.ndarray:
+        """Projection of the columns of X (p × ·) onto the span of the first ``j`` right singular vectors."""
+        Q = self.Qt if j is None else self.Qt[:j]
+        return Q.T @ (Q @ X)
 
-        Computed as ``⟨H, H M⁻¹⟩`` with ``H = diag(1/s) Qt E``: one division by σ, not σ².
-        """
-        H = (self.Qt @ E) / self.s[:, None]
-        HM = H if Minv is None else H @ Minv
-        return float(max(np.sum(H * HM), 0.0))
+
+@dataclass(frozen=True)
+class SplitBound:
+    """The terms of one certified bound (all in the units of the step's objective).
+
+    total = penalty_gap + curved + flat + kappa + perturbation (each with its allowance).
+    ``curved_directions`` is |C|; ``reason`` is non-empty when ``total`` is infinite.
+    """
+
+    total: float
+    penalty_gap: float
+    curved: float
+    flat: float
+    kappa: float
+    perturbation: float
+    curved_directions: int
+    reason: str = ""
+
+
+def split_bound(
+    spec: Spectral,
+    m: np.ndarray,
+    Rt: np.ndarray,
+    St: np.ndarray,
+    Vt: np.ndarray,
+    penalty: float,
+    kappa_of: Callable[[int], tuple[float, str]],
+    dR: float,
+    dG: float,
+    dS: float,
+    d_pen: float,
+    radius: float,
+    q_value: float,
+    data_err: float,
+    amplification: float,
+) -> SplitBound:
+    """The smallest certified bound over the curved/flat splits of :data:`SPLIT_LEVELS`.
+
+    Parameters
+    ----------
+    spec, m : the design's SVD and the eigenvalues of M (≥ 1 for the V-step, 1 for the U-step).
+    Rt, St, Vt : coordinates PᵀR_M W, QᵀS W, QᵀX W (l × c').
+    penalty : the penalty at the point, h(X).
+    kappa_of : j ↦ (κ, reason): a bound on −⟨S_T, X'⟩ over the sublevel set when the first j
+        directions are curved (S_T = S minus its projection on them); κ may be inf.
+    dR : norm-wise bound on the rounding error of R_M.
+    dG : bound on ‖∇q − 2 P diag(s) Pᵀ... ‖: the gradient's mismatch between the factorised and the
+        true design (2 ‖D − P diag(s) Qt‖₂ ‖R_M‖).
+    dS : norm-wise bound on the rounding error of S.
+    d_pen : bound on the rounding error of ``penalty − ⟨S, X⟩``.
+    radius : bound on ‖X' − X‖ over the sublevel set from the penalty (inf if none).
+    q_value, data_err, amplification : q(X) − (its constant), the data perturbation bound
+        ‖D − D_true‖₂, and the factor (1 + ‖U‖²) by which a change of X moves R_M.
+    """
+    s, s_low = spec.s, spec.s_low
+    l = s.size
+    mmin = float(m.min()) if m.size else 1.0
+    G = 2.0 * s[:, None] * Rt + St
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        Hc = np.where(G == 0.0, 0.0, (G / (2.0 * s_low[:, None])) ** 2 / m[None, :])
+    curved_rows = np.concatenate([[0.0], np.cumsum(Hc.sum(axis=1))])
+    flat_rows = np.concatenate([np.cumsum((Rt**2 / m[None, :]).sum(axis=1)[::-1])[::-1], [0.0]])
+    sv_rows = np.concatenate([[0.0], np.cumsum((St * Vt).sum(axis=1))])
+    j_max = int(np.count_nonzero(s_low > 0))  # s is descending, so the resolved ones lead
+    smax = spec.smax
+    candidates = {j_max, 0} | {int(np.count_nonzero(s > lev * smax)) for lev in SPLIT_LEVELS}
+    best: SplitBound | None = None
+    for j in sorted(c for c in candidates if c <= j_max):
+        kappa, why = kappa_of(j)
+        pen_gap = penalty - float(sv_rows[j]) + d_pen
+        if j > 0:
+            ratio = float(np.max(s[:j] / s_low[:j]))
+            delta_c = (ratio * dR + (dG + dS) / (2.0 * float(s_low[j - 1]))) / np.sqrt(mmin)
+            curved = (np.sqrt(float(curved_rows[j])) + delta_c) ** 2
+        else:
+            curved = 0.0
+        flat = (np.sqrt(float(flat_rows[j])) + dR / np.sqrt(mmin)) ** 2 if j < l else 0.0
+        core = max(pen_gap, 0.0) + curved + flat + kappa
+        # The data perturbation ‖D − D_true‖ changes q by at most 2√q ‖E (X' − X)‖-type terms at
+        # the point and at the minimiser; the displacement is bounded by the curved excess
+        # (‖Δ_C‖² ≤ core / (s_min² m_min)) and by the penalty radius on the flat directions.
+        disp = np.sqrt(core / (float(s_low[j - 1]) ** 2 * mmin)) if j > 0 else 0.0
+        if j < l or spec.p > l:
+            disp = disp + (radius if np.isfinite(radius) else 0.0)
+        e = data_err * disp * amplification
+        pert = 2.0 * (2.0 * np.sqrt(max(q_value, 0.0)) * e + e * e)
+        total = core + pert
+        if not np.isfinite(total):
+            total = float("inf")
+        cand = SplitBound(float(total), float(pen_gap), float(curved), float(flat), float(kappa), float(pert), j,
+                          why if not np.isfinite(total) else "")
+        if best is None or cand.total < best.total or (not np.isfinite(best.total) and not best.reason):
+            best = cand
+    assert best is not None
+    return best
