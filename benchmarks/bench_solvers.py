@@ -1,7 +1,8 @@
 """Solver comparison on the issue's reference instance (a script, not a test).
 
 n = 4000 samples, 10 modalities of 50 features (d = 500, 4 informative), c = 5 terrain
-classes, r = 2 controls, centred as the estimator centres (fit_intercept=True), the full
+classes, r = 2 controls, with the estimator's default intercept (a constant feature as its own
+modality, docs/mathematics.md §10; ``--intercept centre`` for the earlier centred form), the full
 TRAL variant λ1 = λ2 = 0.1. Prints, per solver: final F of Eq. (4), iterations, status,
 wall time, how many iterations increased F, and wall time relative to the first ``mm`` entry.
 
@@ -21,6 +22,7 @@ from convexterrain.data.synthetic import make_tral_instance
 from convexterrain.report import format_table
 from convexterrain.solvers import solve
 from convexterrain.tral import TRALProblem
+from convexterrain.tral.intercept import INTERCEPT_MODES, intercept_data
 
 
 def main() -> None:
@@ -38,14 +40,15 @@ def main() -> None:
         help="comma-separated; mm:dense / mm:pcg pick the mm V-step's linear solver (default auto)",
     )
     ap.add_argument("--json", help="also write the rows to this JSON file")
+    ap.add_argument("--intercept", default="bias", choices=INTERCEPT_MODES, help="intercept treatment (default bias)")
     args = ap.parse_args()
 
     ds = make_tral_instance(
         n=args.n, modality_sizes=(args.width,) * 10, n_classes=5, n_controls=2, n_informative=4, seed=args.seed
     )
-    X, Y, Z = ds.X - ds.X.mean(0), ds.Y - ds.Y.mean(0), ds.Z - ds.Z.mean(0)
+    X, Y, Z, sizes = intercept_data(ds.X, ds.Y, ds.Z, ds.modality_sizes, args.intercept)
     t0 = time.perf_counter()
-    problem = TRALProblem.from_arrays(X, Y, Z, ds.modality_sizes, args.lam1, args.lam2)
+    problem = TRALProblem.from_arrays(X, Y, Z, sizes, args.lam1, args.lam2)
     print(f"{ds!r}\ncompression (thin QR) {time.perf_counter() - t0:.3f} s; lam1 = {args.lam1}, lam2 = {args.lam2}\n")
     rows, out = [], []
     for name in args.solvers.split(","):

@@ -1,20 +1,19 @@
 """The ``TRAL`` estimator, scikit-learn style, above the model and the solvers.
 
-Intercept (docs/mathematics.md §2). Eq. (4) has no bias, and with centred features ``XV`` could not
-produce one-hot rows. With ``fit_intercept=True`` (default) the estimator centres X, Z and
-Y with their training means, solves Eq. (4) exactly on the centred data, and restores the
-means at prediction: ``ŷ = (x − x̄)ᵀ V U + ȳ`` and terrain scores ``(x − x̄)ᵀ V + z̄``.
-The penalties therefore act on V and U only, never on the intercepts, and ``objective_``
-is Eq. (4) on the centred data. With ``fit_intercept=False`` the data are used as given.
-
-Consequence of centring Z (measured in ``verification/CLAIMS.md`` §8): the columns of the
-centred Z sum to zero, so the representation-optimal V has rank ≤ c − 1 and F can keep
-decreasing slowly while ‖U‖ grows; ``V_ @ U_`` (what predictions use) is stable, ``U_``
-alone is ill-determined. With ``fit_intercept=False`` this does not arise.
+Intercept (docs/mathematics.md §2, §10). Eq. (4) has no bias. With ``fit_intercept=True``
+(default, the ``"bias"`` treatment of :mod:`convexterrain.tral.intercept`) a constant
+feature is appended to X as its own one-feature modality, Z stays one-hot and Y raw: the
+terrain scores are ``ẑ = V_ᵀx + intercept_`` and the controls ``ŷ = U_ᵀẑ``. This F has a
+minimiser whenever some point lies below the level L_∞ of §10; the fit records the
+certificate in ``existence_`` and warns when it does not hold. ``fit_intercept="centre"``
+is the earlier treatment (centre X, Z, Y and add the means back), whose F has in general
+no minimiser (§9: F falls while ‖U‖ grows); it warns. ``fit_intercept=False`` uses the
+data as given. The solvers are unchanged: every treatment is a transformation of the data.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -22,8 +21,14 @@ import numpy as np
 from ._validation import as_float_matrix, check_modality_sizes, check_rows, labels_to_one_hot
 from .errors import DataError
 from .solvers import SOLVERS, SolverResult, solve
+from .tral.existence import Existence, existence_certificate
 from .tral.groups import group_sq_norms
+from .tral.intercept import centred, with_bias
 from .tral.problem import TRALProblem
+
+
+class ExistenceWarning(UserWarning):
+    """The fitted problem is not certified to have a minimiser (docs/mathematics.md §9, §10)."""
 
 #: The four variants of Sec. V-B, by name: (λ1, λ2). The paper's prose swaps which λ
 #: serves classification and which behaviour; the equations are followed (docs/mathematics.md §2):
@@ -53,8 +58,10 @@ class TRAL:
     max_iter : int, default 500
     time_limit : float or None
         Wall-time limit of the solve, seconds.
-    fit_intercept : bool, default True
-        Centre X, Z, Y and restore the means at prediction (module docstring).
+    fit_intercept : {True, False, "bias", "centre"}, default True
+        True (= ``"bias"``): a constant feature as a one-feature modality, Z one-hot, Y raw.
+        ``"centre"``: centre X, Z, Y (no minimiser in general; warns, docs/mathematics.md §9).
+        False: no intercept (module docstring).
     solver_options : dict or None
         Extra options for the solver (e.g. ``{"eps": 1e-8}`` for mm/paper,
         ``{"conic_solver": "scs"}`` for alternating).
@@ -62,10 +69,14 @@ class TRAL:
     Attributes
     ----------
     V_ : (d, c) representation weights.  U_ : (c, r) apprenticeship weights.
-    objective_ : F(V_, U_) of Eq. (4) (on centred data when ``fit_intercept``).
+    intercept_ : (c,) intercept of the terrain scores (``"bias"``), or z̄ − x̄ᵀV_ (``"centre"``), or 0.
+    objective_ : F(V, U) of Eq. (4) on the data the problem is posed on (with the constant
+        feature for ``"bias"``, centred for ``"centre"``).
+    existence_ : :class:`~convexterrain.tral.existence.Existence` at the fitted point.
     history_ : F at the start and after every iteration.
     n_iter_, converged_ : iterations done and whether ``tol`` was reached.
-    modality_importance_ : {"terrain": (m,), "behavior": (m,)}, each summing to 1 (docs/mathematics.md §8).
+    modality_importance_ : {"terrain": (m,), "behavior": (m,)}, each summing to 1 (docs/mathematics.md §8),
+        over the m feature modalities (the intercept is not one).
     classes_ : terrain labels in column order of V_.
     result_ : the full :class:`~convexterrain.solvers.SolverResult`.
     """
@@ -154,13 +165,9 @@ class TRAL:
             self.classes_ = np.arange(Z.shape[1])
         if Z.shape[1] < 2:
             raise DataError("terrain has a single class; TRAL needs at least two terrain types")
-        if self.fit_intercept:
-            self.x_mean_, self.y_mean_, self.z_mean_ = X.mean(axis=0), Y.mean(axis=0), Z.mean(axis=0)
-        else:
-            self.x_mean_, self.y_mean_, self.z_mean_ = np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])
-        problem = TRALProblem.from_arrays(
-            X - self.x_mean_, Y - self.y_mean_, Z - self.z_mean_, sizes, self.lam1, self.lam2
-        )
+        mode = self._intercept_mode()
+        Xp, Yp, Zp, psizes = self._problem_arrays(X, Y, Z, sizes, mode)
+        problem = TRALProblem.from_arrays(Xp, Yp, Zp, psizes, self.lam1, self.lam2)
         res: SolverResult = solve(
             problem,
             self.solver,
@@ -170,13 +177,60 @@ class TRAL:
             **(self.solver_options or {}),
         )
         self.result_ = res
-        self.V_, self.U_ = res.V, res.U
+        self.V_, self.U_ = res.V[:d], res.U
+        if mode == "bias":
+            self.intercept_ = res.V[d].copy()
+        elif mode == "centre":
+            self.intercept_ = self.z_mean_ - self.x_mean_ @ self.V_
+        else:
+            self.intercept_ = np.zeros(Z.shape[1])
         self.objective_, self.history_ = res.objective, list(res.history)
         self.n_iter_, self.converged_ = res.n_iter, res.converged
         self.modality_sizes_ = sizes
         self.n_features_in_ = d
-        self.modality_importance_ = modality_importance(res.V, res.U, sizes)
+        self.modality_importance_ = modality_importance(self.V_, res.U, sizes)
+        self.existence_: Existence = existence_certificate(problem, res.objective)
+        if mode == "centre":
+            warnings.warn("fit_intercept='centre' centres Z, so Eq. (4) has in general no minimiser: F decreases while "
+                          "||U|| grows (docs/mathematics.md §9); predictions use V U, U_ alone is not meaningful. "
+                          "The default fit_intercept=True (a constant feature) has one (§10).", ExistenceWarning,
+                          stacklevel=2)
+        elif not self.existence_.minimiser_exists:
+            warnings.warn(self.existence_.summary(), ExistenceWarning, stacklevel=2)
         return self
+
+    def _intercept_mode(self) -> str:
+        fi = self.fit_intercept
+        if fi is True or fi == "bias":
+            return "bias"
+        if fi is False or fi is None or fi == "none":
+            return "none"
+        if fi == "centre":
+            return "centre"
+        raise ValueError(f"fit_intercept must be True, False, 'bias' or 'centre', got {fi!r}")
+
+    def _problem_arrays(self, X, Y, Z, sizes, mode):
+        """The data Eq. (4) is posed on, and the means used at prediction (``"centre"`` only)."""
+        d = X.shape[1]
+        self.x_mean_, self.y_mean_, self.z_mean_ = np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])
+        if mode == "bias":
+            Xb, psizes = with_bias(X, sizes)
+            return Xb, Y, Z, psizes
+        if mode == "centre":
+            self.x_mean_, self.y_mean_, self.z_mean_ = X.mean(axis=0), Y.mean(axis=0), Z.mean(axis=0)
+            return (*centred(X, Y, Z), sizes)
+        return X, Y, Z, sizes
+
+    def problem_arrays(self, X: object, Y: object, terrain: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(X, Y, Z) as the fitted Eq. (4) sees them, so ``objective_`` can be recomputed from data."""
+        X = self._check_fitted_x(X)
+        Y = as_float_matrix(Y, "Y", allow_1d=True)
+        Z = labels_to_one_hot(np.searchsorted(self.classes_, np.asarray(terrain)), X.shape[0], len(self.classes_))[0] \
+            if np.asarray(terrain).ndim == 1 else labels_to_one_hot(terrain, X.shape[0])[0]
+        mode = self._intercept_mode()
+        if mode == "bias":
+            return with_bias(X, self.modality_sizes_)[0], Y, Z
+        return X - self.x_mean_, Y - self.y_mean_, Z - self.z_mean_
 
     # ----------------------------------------------------------------- predict
     def _check_fitted_x(self, X: object) -> np.ndarray:
@@ -188,14 +242,19 @@ class TRAL:
         return X
 
     def predict(self, X: object) -> np.ndarray:
-        """Controls ``ŷ = (VU)ᵀ x`` (Eq. 6) plus the intercept, (n, r)."""
+        """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept), (n, r).
+
+        For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem).
+        """
         X = self._check_fitted_x(X)
-        return (X - self.x_mean_) @ self.V_ @ self.U_ + self.y_mean_
+        if self._intercept_mode() == "centre":
+            return (X - self.x_mean_) @ self.V_ @ self.U_ + self.y_mean_
+        return self.decision_function(X) @ self.U_
 
     def decision_function(self, X: object) -> np.ndarray:
         """Terrain scores ``Vᵀx`` plus the intercept, (n, c)."""
         X = self._check_fitted_x(X)
-        return (X - self.x_mean_) @ self.V_ + self.z_mean_
+        return X @ self.V_ + self.intercept_
 
     def predict_terrain(self, X: object) -> np.ndarray:
         """Terrain label of the largest score, (n,)."""

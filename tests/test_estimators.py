@@ -14,10 +14,13 @@ def test_fit_attributes_and_predictions(ds):
     est = ct.TRAL().fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
     assert est.V_.shape == (25, 4) and est.U_.shape == (4, 2)
     assert est.converged_ and est.n_iter_ == len(est.history_) - 1
-    Xc = ds.X - ds.X.mean(0)
-    Zc, Yc = ds.Z - ds.Z.mean(0), ds.Y - ds.Y.mean(0)
-    assert est.objective_ == pytest.approx(ct.tral_objective(est.V_, est.U_, Xc, Yc, Zc, ds.modality_sizes, 0.1, 0.1))
-    np.testing.assert_allclose(est.predict(ds.X), Xc @ est.V_ @ est.U_ + ds.Y.mean(0))
+    # Default intercept: a constant feature as a one-feature modality (docs/mathematics.md §10).
+    Xb = np.hstack([ds.X, np.ones((300, 1))])
+    Vb = np.vstack([est.V_, est.intercept_])
+    assert est.objective_ == pytest.approx(ct.tral_objective(Vb, est.U_, Xb, ds.Y, ds.Z, (*ds.modality_sizes, 1),
+                                                             0.1, 0.1), rel=1e-12)
+    np.testing.assert_allclose(est.predict(ds.X), (ds.X @ est.V_ + est.intercept_) @ est.U_)
+    assert est.existence_.minimiser_exists, est.existence_.summary()
     assert est.predict(ds.X).shape == (300, 2)
     assert np.mean(est.predict_terrain(ds.X) == ds.terrain) > 0.9  # two informative modalities
     assert est.score(ds.X, ds.Y) > 0.5

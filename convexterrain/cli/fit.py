@@ -62,15 +62,16 @@ def _terms(est, ds) -> dict:
     from ..tral.objective import objective_terms
     from ..tral.stats import LeastSquaresData
 
-    data = LeastSquaresData.raw(ds.X - est.x_mean_, ds.Y - est.y_mean_, ds.Z - est.z_mean_)
-    return objective_terms(est.V_, est.U_, data, est.modality_sizes_, est.lam1, est.lam2).as_dict()
+    data = LeastSquaresData.raw(*est.problem_arrays(ds.X, ds.Y, ds.terrain))
+    sizes = (*est.modality_sizes_, 1) if est.result_.V.shape[0] > est.V_.shape[0] else est.modality_sizes_
+    return objective_terms(est.result_.V, est.U_, data, sizes, est.lam1, est.lam2).as_dict()
 
 
 def _print_fit_report(rep: dict) -> None:
     from ..report import format_table
 
     print(rep["dataset"])
-    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (centred data; docs/mathematics.md §2)\n")
+    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (with a constant feature as the intercept; docs/mathematics.md §10)\n")
     rows = []
     for name, f in rep["fits"].items():
         if "error" in f:

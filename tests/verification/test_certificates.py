@@ -11,6 +11,7 @@ from convexterrain import DataError, SolverError
 from convexterrain import verification as cv
 from convexterrain.solvers import representation_learning, solve_u_step, solve_v_step
 from convexterrain.tral import tral_objective
+from convexterrain.verification.exact import _frac, exact_objective, exact_objective_frac, exact_v_step_lstsq
 
 STRICT = 1e-8  # the solvers' step solutions meet this; their 1e-3-perturbed points do not
 
@@ -35,12 +36,14 @@ def test_lambda_zero_bound_equals_true_gap(inst):
     X, Y, Z, s, U = inst
     Vs = closed_form_v(X, Y, Z, U)
     assert cv.certify_v_step(Vs, U, X, Y, Z, s, 0.0, 0.0).bound < 1e-9
+    Ve = exact_v_step_lstsq(X, Y, Z, U)
     for seed, rel in enumerate([1e-4, 1e-2, 1.0]):
         Vp = perturb(Vs, rel, seed)
-        true_gap = F(Vp, U, X, Y, Z, s, 0, 0) - F(Vs, U, X, Y, Z, s, 0, 0)
+        # The true gap, exactly: float evaluations of F differ by more than the allowance here.
+        true_gap = float(exact_objective(Vp, U, X, Y, Z, s, 0, 0) - exact_objective_frac(Ve, _frac(U), X, Y, Z, s, 0, 0))
         rep = cv.certify_v_step(Vp, U, X, Y, Z, s, 0.0, 0.0)
         # With λ = 0 the dual gap at S = 0 is exactly the excess of the quadratic.
-        assert rep.bound >= true_gap - 1e-12 * abs(true_gap)
+        assert rep.bound >= true_gap
         assert rep.bound == pytest.approx(true_gap, rel=1e-6, abs=1e-8)
 
 
