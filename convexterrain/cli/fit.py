@@ -71,7 +71,8 @@ def _print_fit_report(rep: dict) -> None:
     from ..report import format_table
 
     print(rep["dataset"])
-    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (with a constant feature as the intercept; docs/mathematics.md §10)\n")
+    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} "
+          "(intercept: a constant feature, docs/mathematics.md §10)\n")
     rows = []
     for name, f in rep["fits"].items():
         if "error" in f:

@@ -50,14 +50,15 @@ class Existence:
         return self.bounded and self.v_bounded
 
     def summary(self) -> str:
+        head = f"F = {self.value:.6g} {'<' if self.bounded else '>='} L_inf = {self.level:.6g}"
         if self.minimiser_exists:
-            return (f"F = {self.value:.6g} < L_inf = {self.level:.6g}: F has a minimiser; on {{F <= {self.value:.6g}}} "
-                    f"sigma_c(XV) >= {self.sigma_lower:.3g} and ||U||_F <= {self.u_bound:.3g} (docs/mathematics.md §10)")
+            return (f"{head}: F has a minimiser; on {{F <= {self.value:.6g}}} sigma_c(XV) >= {self.sigma_lower:.3g} "
+                    f"and ||U||_F <= {self.u_bound:.3g} (docs/mathematics.md §10)")
         if self.bounded:
-            return (f"F = {self.value:.6g} < L_inf = {self.level:.6g}: U is bounded (||U||_F <= {self.u_bound:.3g}) but "
-                    "V is not (lam1 = 0 and X rank-deficient), so existence is not proven (docs/mathematics.md §10)")
-        return (f"F = {self.value:.6g} >= L_inf = {self.level:.6g}: existence of a minimiser is not established at this point; "
-                "U may grow without bound (docs/mathematics.md §9, §10)")
+            return (f"{head}: U is bounded (||U||_F <= {self.u_bound:.3g}) but V is not (lam1 = 0 and X "
+                    "rank-deficient), so existence is not proven (docs/mathematics.md §10)")
+        return (f"{head}: existence of a minimiser is not established at this point; U may grow without bound "
+                "(docs/mathematics.md §9, §10)")
 
 
 def existence_certificate(problem: TRALProblem, value: float) -> Existence:

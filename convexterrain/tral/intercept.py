@@ -8,8 +8,8 @@ every solver and every certificate sees an ordinary Eq. (4) problem:
     and Y stays raw. Its row b of V is the intercept of the terrain scores, ẑ = Vᵀx + b, and
     the controls inherit it through U, ŷ = Uᵀẑ (the paper's model: controls are a linear
     function of the terrain representation). The intercept block is penalised like every
-    other block, by λ1 Σ_i |b_i| + λ2 ‖bᵀU‖; with raw sums of squares this shifts the fitted
-    mean scores by at most λ1/(2n) per class. On this data F has a minimiser whenever some
+    other block, by λ1 Σ_i |b_i| + λ2 ‖bᵀU‖ (a feature of value 1 against losses summed over n
+    samples). On this data F has a minimiser whenever some
     point has F < L_∞ (docs/mathematics.md §10, :func:`~convexterrain.tral.existence.existence_certificate`).
 ``"centre"``
     X, Z and Y are centred with their training means (the earlier default). The columns of a

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 from .._validation import as_float_matrix, as_one_hot
 from ..solvers.steps import representation_learning
+from ..tral.existence import existence_certificate
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
 from .convexity import DENSE_LIMIT, convexity_probe
@@ -170,6 +171,11 @@ def run_suite(
         same = all(v.objective - bres.objective <= rtol * max(1.0, abs(bres.objective)) for v in results.values())
         rows.append(SuiteRow("agreement[full problem]", "finding", "PASS" if same else "FINDING",
                              f"best F = {fmt(bres.objective)} ({best}); F - best: {spread}", None))
+        ex = existence_certificate(problem, bres.objective)
+        rows.append(SuiteRow("minimiser_exists[F]", "finding", "PASS" if ex.minimiser_exists else "FINDING",
+                             ex.summary(), Report("minimiser_exists[F]", ex.minimiser_exists, ex.summary(),
+                                                  {"level": ex.level, "value": ex.value, "u_bound": ex.u_bound,
+                                                   "sigma_lower": ex.sigma_lower})))
         say(f"KKT residuals per modality at the final point of {best}")
         kkt = kkt_v_step_from(cert, bres.V, bres.U, names)
         worst = max(kkt.modalities, key=lambda m: m["relative_displacement"])

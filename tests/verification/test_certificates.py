@@ -40,7 +40,8 @@ def test_lambda_zero_bound_equals_true_gap(inst):
     for seed, rel in enumerate([1e-4, 1e-2, 1.0]):
         Vp = perturb(Vs, rel, seed)
         # The true gap, exactly: float evaluations of F differ by more than the allowance here.
-        true_gap = float(exact_objective(Vp, U, X, Y, Z, s, 0, 0) - exact_objective_frac(Ve, _frac(U), X, Y, Z, s, 0, 0))
+        true_gap = float(exact_objective(Vp, U, X, Y, Z, s, 0, 0)
+                         - exact_objective_frac(Ve, _frac(U), X, Y, Z, s, 0, 0))
         rep = cv.certify_v_step(Vp, U, X, Y, Z, s, 0.0, 0.0)
         # With λ = 0 the dual gap at S = 0 is exactly the excess of the quadratic.
         assert rep.bound >= true_gap
