@@ -6,10 +6,12 @@ shrinking V's weakest singular direction while U grows to keep VU. Centring Z (t
 estimator's intercept, docs/mathematics.md §2) makes this happen: the columns of centred Z sum to
 zero, so the least-squares V of Eq. (1) has V·1 = 0 and rank ≤ c − 1.
 
-The script runs ``mm`` with no stopping test on the same generated instance twice, raw
-and centred (X, Y, Z minus their means, as ``TRAL(fit_intercept=True)`` does), and
-records F, ‖U‖_F, ‖VU‖_F and the smallest singular value of V. It reports findings; it
-exits 1 only if F increased (which would be a bug of ``mm``).
+The script runs ``mm`` with no stopping test on the same generated instance three times:
+raw, centred (X, Y, Z minus their means, ``TRAL(fit_intercept="centre")``) and with the
+default intercept (a constant feature as its own modality, ``TRAL()``, docs/mathematics.md
+§10), and records F, ‖U‖_F, ‖VU‖_F, the smallest singular value of V and the existence
+certificate of §10 at the final point. It reports findings; it exits 1 only if F increased
+(which would be a bug of ``mm``).
 
     python verification/check_boundedness.py [--data PATH] [--iters 2000] [--out report.json]
 """
@@ -22,6 +24,8 @@ import numpy as np
 
 from convexterrain.solvers import solve
 from convexterrain.tral import TRALProblem
+from convexterrain.tral.existence import existence_certificate
+from convexterrain.tral.intercept import intercept_data
 from convexterrain.verification import objective_decrease
 from convexterrain.verification.cli_support import base_parser, load_instance, progress_printer, versions
 from convexterrain.verification.reports import write_json_atomic
@@ -40,7 +44,9 @@ def trace(problem: TRALProblem, iters: int, every: int) -> dict:
     if rows[-1]["iter"] != res.n_iter:  # stopped early: F stopped changing in floating point
         record(res.n_iter, res.V, res.U, res.objective, force=True)
     dec = objective_decrease(res.history)
-    return {"rows": rows, "decrease": dec.to_dict(), "ok": dec.ok}
+    ex = existence_certificate(problem, res.objective)
+    return {"rows": rows, "decrease": dec.to_dict(), "ok": dec.ok, "existence": ex.summary(),
+            "minimiser_exists": ex.minimiser_exists, "level": ex.level, "u_bound": ex.u_bound}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,17 +57,16 @@ def main(argv: list[str] | None = None) -> int:
     say = progress_printer(a.quiet)
     ds = (inst := load_instance(a.data, a.seed)).dataset
     out = {}
-    for name, (X, Y, Z) in {
-        "raw": (ds.X, ds.Y, ds.Z),
-        "centred": (ds.X - ds.X.mean(0), ds.Y - ds.Y.mean(0), ds.Z - ds.Z.mean(0)),
-    }.items():
+    for name, mode in {"raw": "none", "centred": "centre", "constant feature (default)": "bias"}.items():
+        X, Y, Z, sizes = intercept_data(ds.X, ds.Y, ds.Z, ds.modality_sizes, mode)
         say(f"mm on the {name} data, {a.iters} iterations")
-        out[name] = trace(TRALProblem.from_arrays(X, Y, Z, ds.modality_sizes, a.lam1, a.lam2), a.iters, a.every)
+        out[name] = trace(TRALProblem.from_arrays(X, Y, Z, sizes, a.lam1, a.lam2), a.iters, a.every)
         print(f"\n{name} data (lam1 = {a.lam1}, lam2 = {a.lam2}):")
         print(f"  {'iter':>6}  {'F':>16}  {'‖U‖':>10}  {'‖VU‖':>10}  {'σ_min(V)':>10}")
         for r in out[name]["rows"]:
             print(f"  {r['iter']:>6}  {r['F']:>16.10f}  {r['norm_U']:>10.4g}  {r['norm_VU']:>10.4g}"
                   f"  {r['sigma_min_V']:>10.3e}")
+        print(f"  {out[name]['existence']}")
     ok = all(v["ok"] for v in out.values())
     write_json_atomic(a.out, {"script": "verification/check_boundedness.py", "ok": ok, "lam1": a.lam1, "lam2": a.lam2,
                               "iters": a.iters, "data": inst.source, "versions": versions(), "runs": out})

@@ -5,20 +5,23 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..tral.intercept import INTERCEPT_MODES
 from .fit import _load, data_args
+
+# convexterrain.tral.intercept.INTERCEPT_MODES, spelled out so that the CLI starts without
+# importing the model (and cvxpy).
+_INTERCEPT_MODES = ("bias", "centre", "none")
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .. import verification
-
     from ..tral.intercept import BIAS_NAME, intercept_data
 
     ds = _load(args)
     # The problem the estimator solves by default: a constant feature as its own modality (§10).
     X, Y, Z, sizes = intercept_data(ds.X, ds.Y, ds.Z, ds.modality_sizes, args.intercept)
     names = [*ds.modality_names, BIAS_NAME] if args.intercept == "bias" else list(ds.modality_names)
-    report = verification.run_suite(X, Y, Z, sizes, lam1=args.lam1, lam2=args.lam2, names=names)
+    report = verification.run_suite(X, Y, Z, sizes, lam1=args.lam1, lam2=args.lam2, names=names,
+                                    time_budget=args.time_budget)
     report.params["intercept"] = args.intercept
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
@@ -30,7 +33,9 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     p = sub.add_parser("verify", help="run the verification suite (certificates, decrease, convexity)")
     data_args(p)
-    p.add_argument("--intercept", choices=INTERCEPT_MODES, default="bias",
+    p.add_argument("--intercept", choices=_INTERCEPT_MODES, default="bias",
                    help="intercept treatment of Eq. (4) (default bias: a constant feature, as TRAL's default; "
                         "centre: the centred form of docs/mathematics.md §9; none: the data as given)")
+    p.add_argument("--time-budget", type=float, default=22.0,
+                   help="seconds shared by the solvers (default 22); a solver stopped by it is INCOMPLETE, not FAIL")
     p.set_defaults(func=_cmd_verify)
