@@ -36,7 +36,8 @@ def _row(case, rep, gap, note=""):
     ok = getattr(rep, "ok", None)
     sound = bool(np.isnan(gap) or bound >= gap)
     return {"case": case, "bound": float(bound), "ok": ok, "exact_gap": float(gap), "sound": sound,
-            "wrongly_ok": bool(ok and not np.isnan(gap) and gap > rep.tolerance), "note": note,
+            # The tolerance at the witness's own objective: what ok should have meant.
+            "wrongly_ok": bool(ok and not np.isnan(gap) and gap > rep.rtol * abs(rep.objective - gap)), "note": note,
             "reason": getattr(rep, "reason", "")}
 
 
@@ -124,6 +125,11 @@ def case_conditioning(rows):
         gap = float(exact_objective(V, None, X, None, Z, sizes, 0, 0) - exact_objective_frac(Vs, None, X, None, Z,
                                                                                            sizes, 0, 0))
         rows.append(_row(f"representation, column scales 1e-{e}..1e+{e} (cond {np.linalg.cond(X):.1e})", rep, gap))
+        Vp = V * (1 + 1e-2 * rng.standard_normal(V.shape))  # a point well away from the optimum
+        rep = certify_representation(Vp, X, Z, sizes, 0.0)
+        gap = float(exact_objective(Vp, None, X, None, Z, sizes, 0, 0) - exact_objective_frac(Vs, None, X, None, Z,
+                                                                                            sizes, 0, 0))
+        rows.append(_row(f"representation, column scales 1e-{e}..1e+{e}, perturbed 1e-2", rep, gap))
 
 
 def case_overflow(rows):
