@@ -221,7 +221,7 @@ class VStepCertifier:
         kappa = min(opts)
         if np.isfinite(kappa):
             return kappa, ""
-        return kappa, self._flat_reason(dual.S[:, sl] if cols is None else dual.S[:, sl], j)
+        return kappa, self._flat_reason(dual.S[:, sl], j)
 
     def _flat_reason(self, S: np.ndarray, j: int) -> str:
         spec = self.spec
@@ -239,6 +239,16 @@ class VStepCertifier:
                 f"and the dual candidate's weight on it is not paid for by a penalty (lam1 = {self.lam1:g}, "
                 f"lam2 = {self.lam2:g})")
 
+    def _residual_error(self, Vn: np.ndarray, U: np.ndarray, R_M: np.ndarray, sl: slice = slice(None)) -> float:
+        """Rounding bound of the computed R_M (columns ``sl``), component-wise so that column
+        scalings of X do not inflate it: γ (‖|A||V|(I + |U||U|ᵀ)‖ + ‖|Bz| + |By||U|ᵀ‖ + ‖R_M‖)."""
+        g = _gamma(*Vn.shape, U.shape[1], self.spec.P.shape[0])
+        aU = np.abs(U)
+        absAV = self._absA @ np.abs(Vn)
+        return g * (float(np.linalg.norm((absAV + absAV @ aU @ aU.T)[:, sl]))
+                    + float(np.linalg.norm((np.abs(self.nd.Bz) + np.abs(self.nd.By) @ aU.T)[:, sl]))
+                    + float(np.linalg.norm(R_M[:, sl])))
+
     def _bound(self, dual, Vn, U, W, m, R_M, pen, rho, q_val, cols: slice | None = None) -> SplitBound:
         """The duality-gap bound for one dual candidate (normalised units)."""
         spec = self.spec
@@ -251,15 +261,9 @@ class VStepCertifier:
         nV = float(np.linalg.norm(Vn[:, sl]))
         g = _gamma(*Vn.shape, U.shape[1], spec.P.shape[0])
         amp = 1.0 + nU * nU
-        # Rounding of R_M, component-wise (|A||V|(I + |U||U|ᵀ) + |Bz| + |By||U|ᵀ), so that column
-        # scalings of X do not inflate it, plus the rounding of its projection.
-        aU = np.abs(U)
-        absAV = self._absA @ np.abs(Vn[:, sl])
-        dR = g * (float(np.linalg.norm(absAV + (self._absA @ np.abs(Vn)) @ aU @ aU.T[:, sl]))
-                  + float(np.linalg.norm(np.abs(self.nd.Bz[:, sl]) + np.abs(self.nd.By) @ aU.T[:, sl]))
-                  + float(np.linalg.norm(R_M[:, sl])))
+        dR = self._residual_error(Vn, U, R_M, sl)
         dG = 2.0 * spec.err * float(np.linalg.norm(R_M[:, sl]))
-        dS = g * (float(np.linalg.norm(np.abs(dual.Gamma) @ aU.T[:, sl])) + float(np.linalg.norm(S)))
+        dS = g * (float(np.linalg.norm(np.abs(dual.Gamma) @ np.abs(U).T[:, sl])) + float(np.linalg.norm(S)))
         d_pen = g * (pen + float(np.sum(np.abs(S * Vn[:, sl]))))
         radius = (rho / self.l1n if self.l1n > 0 else float("inf")) + nV
         return split_bound(spec, m, Rt, St, Vt, pen, lambda j: self._kappa(dual, j, rho, cols), dR, dG, dS, d_pen,
@@ -319,19 +323,11 @@ class VStepCertifier:
         # Strong convexity, on the exact subgradient (∞ unless every direction is certified curved).
         mu_n = 2.0 * self.spec.lambda_min * float(m.min())
         g = sub_dual.S - N
-        dG = 2.0 * self.spec.smax * best_dual_err(self, Vn, U, R_M) + _gamma(*Vn.shape) * float(np.linalg.norm(g))
+        dG = (2.0 * (self.spec.smax * self._residual_error(Vn, U, R_M) + self.spec.err * float(np.linalg.norm(R_M)))
+              + _gamma(*Vn.shape) * float(np.linalg.norm(g)))
         sub = (float(np.linalg.norm(g)) + dG) ** 2 / (2.0 * mu_n) if mu_n > 0 else float("inf")
         return _finish(step, F, best.total * a2, sub * a2, rtol, atol, mu_n * self.beta**2, not self.spec.full_rank,
                        best_name, _rescale_terms(best, a2), best.reason, best_cols)
-
-
-def best_dual_err(cert: VStepCertifier, Vn: np.ndarray, U: np.ndarray, R_M: np.ndarray) -> float:
-    """Norm-wise error bound of the computed residual R_M (rounding and data perturbation)."""
-    nU, nV = float(np.linalg.norm(U)), float(np.linalg.norm(Vn))
-    g = _gamma(*Vn.shape, U.shape[1], cert.spec.P.shape[0])
-    amp = 1.0 + nU * nU
-    return (g * (cert.spec.smax * nV * amp + float(np.linalg.norm(cert.nd.Bz)) + float(np.linalg.norm(cert.nd.By)) * nU
-                 + float(np.linalg.norm(R_M))) + cert.spec.err * nV * amp)
 
 
 def _rescale_terms(sb: SplitBound, f: float) -> SplitBound:

@@ -160,8 +160,8 @@ def split_bound(
     kappa_of : j ↦ (κ, reason): a bound on −⟨S_T, X'⟩ over the sublevel set when the first j
         directions are curved (S_T = S minus its projection on them); κ may be inf.
     dR : norm-wise bound on the rounding error of R_M.
-    dG : bound on ‖∇q − 2 P diag(s) Pᵀ... ‖: the gradient's mismatch between the factorised and the
-        true design (2 ‖D − P diag(s) Qt‖₂ ‖R_M‖).
+    dG : bound on the gradient's mismatch between the factorised and the true design,
+        ‖2 (D − P diag(s) Qt)ᵀ R_M‖ ≤ 2 err ‖R_M‖.
     dS : norm-wise bound on the rounding error of S.
     d_pen : bound on the rounding error of ``penalty − ⟨S, X⟩``.
     radius : bound on ‖X' − X‖ over the sublevel set from the penalty (inf if none).

@@ -23,11 +23,11 @@ def _kkt_check(A, U, lam, G, val):
     assert val == pytest.approx(float(safe_norm(R)), rel=1e-9, abs=1e-12 * float(safe_norm(A)))
     grad = lam * R @ U  # ½ ∇_Γ ‖A + λΓUᵀ‖²
     # Optimality of a convex problem on the ball: grad = −μ Γ with μ ≥ 0, or grad ≈ 0 inside.
-    if np.linalg.norm(G) < 1.0 - 1e-9:
-        assert np.linalg.norm(grad) <= 1e-8 * max(lam * np.linalg.norm(A) * np.linalg.norm(U), 1e-300)
+    if safe_norm(G) < 1.0 - 1e-9:
+        assert safe_norm(grad) <= 1e-8 * max(lam * safe_norm(A) * safe_norm(U), 1e-300)
     else:
-        cos = -np.sum(grad * G) / (np.linalg.norm(grad) * np.linalg.norm(G) + 1e-300)
-        assert cos >= 1 - 1e-8 or np.linalg.norm(grad) <= 1e-8 * lam * np.linalg.norm(A) * np.linalg.norm(U)
+        cos = -np.sum(grad * G) / (safe_norm(grad) * safe_norm(G) + 1e-300)
+        assert cos >= 1 - 1e-8 or safe_norm(grad) <= 1e-8 * lam * safe_norm(A) * safe_norm(U)
 
 
 @settings(deadline=None, max_examples=60)
