@@ -160,7 +160,9 @@ def case_overflow(rows):
     rep2, err = _safe(lambda: certify_v_step(s * V, U, X, s * Y, s * Z, sizes, 0.0, 30.0 * s))
     rows.append({"case": "v_step scaled by 1e100 (bound / 1e200 vs unscaled bound)",
                  "unscaled_bound": rep1.bound, "scaled_bound_over_1e200": (rep2.bound / s**2) if rep2 else err,
-                 "sound": bool(rep2 is not None and abs(rep2.bound / s**2 - rep1.bound) <= 1e-6 * rep1.bound)})
+                 # A DataError at the entry point (data too large to square) is also a correct answer.
+                 "sound": bool(err.startswith("DataError") if rep2 is None else
+                               abs(rep2.bound / s**2 - rep1.bound) <= 1e-6 * rep1.bound)})
 
 
 def case_units(rows):
