@@ -217,8 +217,9 @@ class TRAL:
         """(X, Y, Z) as the fitted Eq. (4) sees them, so ``objective_`` can be recomputed from data."""
         X = self._check_fitted_x(X)
         Y = as_float_matrix(Y, "Y", allow_1d=True)
-        Z = labels_to_one_hot(np.searchsorted(self.classes_, np.asarray(terrain)), X.shape[0], len(self.classes_))[0] \
-            if np.asarray(terrain).ndim == 1 else labels_to_one_hot(terrain, X.shape[0])[0]
+        Z, classes = encode_terrain(terrain, X.shape[0])
+        if classes.shape != self.classes_.shape or np.any(classes != self.classes_):
+            raise DataError(f"terrain has classes {list(classes)}, the model was fitted with {list(self.classes_)}")
         mode = self._intercept_mode()
         if mode == "bias":
             return with_bias(X, self.modality_sizes_)[0], Y, Z
