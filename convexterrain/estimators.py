@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._validation import as_float_matrix, check_modality_sizes, check_rows, encode_terrain
+from ._validation import as_float_matrix, check_magnitude, check_modality_sizes, check_rows, encode_terrain
 from .errors import DataError
 from .solvers import SOLVERS, SolverResult, solve
 from .tral.existence import Existence, existence_certificate
@@ -148,6 +148,7 @@ class TRAL:
         if self.solver not in SOLVERS:
             raise ValueError(f"unknown solver {self.solver!r}; choose one of {', '.join(SOLVERS)}")
         X = as_float_matrix(X, "X")
+        check_magnitude(X, "X")  # before the constant feature is appended, which would hide a bad scale
         n, d = X.shape
         Y = as_float_matrix(Y, "Y", allow_1d=True)
         check_rows(Y, n, "Y")

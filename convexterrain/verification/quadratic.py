@@ -115,6 +115,26 @@ class Spectral:
         return Q.T @ (Q @ X)
 
 
+def _flat_decrease(j, l, s, err, flat_rows, rho_rows, dR, mmin, radius) -> float:
+    """Bound on the decrease of q along the flat directions l ≥ j (their S-part is paid by κ).
+
+    Two bounds, the smaller is used: Σ ρ²/m (the full decrease along them, whatever their
+    curvature), and 2 s_up ‖ρ_T‖ R when every point of the sublevel set is within R of the
+    point (s_up = s_j + err bounds the true singular values there, so a step Δ changes q by at
+    least −2 s_up ‖ρ_T‖ ‖Δ‖). The second is what makes an exactly vanishing design (V = 0 in
+    the U-step, s = err = 0) or a penalised rank-deficient one cost nothing.
+    """
+    if j >= l:
+        return 0.0
+    full = (np.sqrt(float(flat_rows[j])) + dR / np.sqrt(mmin)) ** 2
+    s_up = float(s[j]) + err
+    if s_up == 0.0:
+        return 0.0
+    if not np.isfinite(radius):
+        return full
+    return min(full, 2.0 * s_up * (np.sqrt(float(rho_rows[j])) + dR) * radius)
+
+
 @dataclass(frozen=True)
 class SplitBound:
     """The terms of one certified bound (all in the units of the step's objective).
@@ -177,6 +197,7 @@ def split_bound(
     curved_rows = np.concatenate([[0.0], np.cumsum(Hc.sum(axis=1))])
     flat_rows = np.concatenate([np.cumsum((Rt**2 / m[None, :]).sum(axis=1)[::-1])[::-1], [0.0]])
     sv_rows = np.concatenate([[0.0], np.cumsum((St * Vt).sum(axis=1))])
+    rho_rows = np.concatenate([np.cumsum((Rt**2).sum(axis=1)[::-1])[::-1], [0.0]])  # Σ_{l ≥ j} ‖ρ_l‖²
     j_max = int(np.count_nonzero(s_low > 0))  # s is descending, so the resolved ones lead
     smax = spec.smax
     candidates = {j_max, 0} | {int(np.count_nonzero(s > lev * smax)) for lev in SPLIT_LEVELS}
@@ -190,7 +211,7 @@ def split_bound(
             curved = (np.sqrt(float(curved_rows[j])) + delta_c) ** 2
         else:
             curved = 0.0
-        flat = (np.sqrt(float(flat_rows[j])) + dR / np.sqrt(mmin)) ** 2 if j < l else 0.0
+        flat = _flat_decrease(j, l, s, spec.err, flat_rows, rho_rows, dR, mmin, radius)
         core = max(pen_gap, 0.0) + curved + flat + kappa
         # The data perturbation ‖D − D_true‖ changes q by at most 2√q ‖E (X' − X)‖-type terms at
         # the point and at the minimiser; the displacement is bounded by the curved excess
