@@ -23,7 +23,7 @@ from .errors import DataError
 from .solvers import SOLVERS, SolverResult, solve
 from .tral.existence import Existence, existence_certificate
 from .tral.groups import group_sq_norms
-from .tral.intercept import centred, with_bias
+from .tral.intercept import INTERCEPT_MODES, intercept_data, with_bias
 from .tral.problem import TRALProblem
 
 
@@ -58,10 +58,10 @@ class TRAL:
     max_iter : int, default 500
     time_limit : float or None
         Wall-time limit of the solve, seconds.
-    fit_intercept : {True, False, "bias", "centre"}, default True
+    fit_intercept : {True, False, "bias", "centre", "none"}, default True
         True (= ``"bias"``): a constant feature as a one-feature modality, Z one-hot, Y raw.
         ``"centre"``: centre X, Z, Y (no minimiser in general; warns, docs/mathematics.md §9).
-        False: no intercept (module docstring).
+        False (= ``"none"``): no intercept (module docstring).
     solver_options : dict or None
         Extra options for the solver (e.g. ``{"eps": 1e-8}`` for mm/paper,
         ``{"conic_solver": "scs"}`` for alternating).
@@ -159,7 +159,11 @@ class TRAL:
         if Z.shape[1] < 2:
             raise DataError("terrain has a single class; TRAL needs at least two terrain types")
         mode = self._intercept_mode()
-        Xp, Yp, Zp, psizes = self._problem_arrays(X, Y, Z, sizes, mode)
+        # The means are what "centre" adds back at prediction; zero for the other treatments.
+        self.x_mean_, self.y_mean_, self.z_mean_ = (
+            (X.mean(axis=0), Y.mean(axis=0), Z.mean(axis=0)) if mode == "centre"
+            else (np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])))
+        Xp, Yp, Zp, psizes = intercept_data(X, Y, Z, sizes, mode)
         problem = TRALProblem.from_arrays(Xp, Yp, Zp, psizes, self.lam1, self.lam2)
         res: SolverResult = solve(
             problem,
@@ -194,25 +198,11 @@ class TRAL:
 
     def _intercept_mode(self) -> str:
         fi = self.fit_intercept
-        if fi is True or fi == "bias":
-            return "bias"
-        if fi is False or fi is None or fi == "none":
-            return "none"
-        if fi == "centre":
-            return "centre"
-        raise ValueError(f"fit_intercept must be True, False, 'bias' or 'centre', got {fi!r}")
-
-    def _problem_arrays(self, X, Y, Z, sizes, mode):
-        """The data Eq. (4) is posed on, and the means used at prediction (``"centre"`` only)."""
-        d = X.shape[1]
-        self.x_mean_, self.y_mean_, self.z_mean_ = np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])
-        if mode == "bias":
-            Xb, psizes = with_bias(X, sizes)
-            return Xb, Y, Z, psizes
-        if mode == "centre":
-            self.x_mean_, self.y_mean_, self.z_mean_ = X.mean(axis=0), Y.mean(axis=0), Z.mean(axis=0)
-            return (*centred(X, Y, Z), sizes)
-        return X, Y, Z, sizes
+        if isinstance(fi, bool | np.bool_):
+            return "bias" if fi else "none"
+        if fi in INTERCEPT_MODES:
+            return fi
+        raise ValueError(f"fit_intercept must be True, False, 'bias', 'centre' or 'none', got {fi!r}")
 
     def problem_arrays(self, X: object, Y: object, terrain: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(X, Y, Z) as the fitted Eq. (4) sees them, so ``objective_`` can be recomputed from data."""
