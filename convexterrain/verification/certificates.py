@@ -13,7 +13,8 @@ design into curved ones C and flat ones T (:mod:`.quadratic`),
     F_U(V) − inf F_U ≤ [h(V) − ⟨S_C, V⟩] + excess_C + Σ_T ρ² / m + κ_T,
 
 excess_C = Σ_C (2 s ρ + σ)²/(4 s² m) is the exact excess of the quadratic q + ⟨S_C, ·⟩ over
-its infimum on C, Σ_T ρ²/m bounds the decrease of q along T (no division by s), and κ_T
+its infimum on C, Σ_T ρ²/m bounds the decrease of q along T (no division by s; or
+2 (s_T + err) ‖ρ_T‖ R when the penalty confines the sublevel set to radius R), and κ_T
 bounds −⟨S_T, V'⟩ over the sublevel set {F_U ≤ F_U(V)}: there h(V') ≤ ρ_h := F_U(V) −
 (cz + cy) because q ≥ cz + cy, and S_T = A_T + Γ_T Uᵀ gives −⟨S_T, V'⟩ ≤ ρ_h · max(a/λ1,
 b/λ2) with a, b the largest block norms of A_T, Γ_T. When a direction is flat (its

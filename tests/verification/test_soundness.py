@@ -27,7 +27,7 @@ from convexterrain.verification.exact import (
     exact_v_step_lstsq,
 )
 
-SLOW = settings(deadline=None, max_examples=30, suppress_health_check=[HealthCheck.too_slow])
+SLOW = settings(deadline=None, max_examples=50, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _design(rng, n, sizes, kind, scale_exp):
