@@ -327,7 +327,9 @@ class VStepCertifier:
         dG = (2.0 * (self.spec.smax * self._residual_error(Vn, U, R_M) + self.spec.err * float(np.linalg.norm(R_M)))
               + _gamma(*Vn.shape) * float(np.linalg.norm(g)))
         sub = (float(np.linalg.norm(g)) + dG) ** 2 / (2.0 * mu_n) if mu_n > 0 else float("inf")
-        return _finish(step, F, best.total * a2, sub * a2, rtol, atol, mu_n * self.beta**2, not self.spec.full_rank,
+        with np.errstate(over="ignore"):  # back to the caller's units; a modulus beyond 1e308 is reported as inf
+            mu = mu_n * self.beta**2
+        return _finish(step, F, best.total * a2, sub * a2, rtol, atol, mu, not self.spec.full_rank,
                        best_name, _rescale_terms(best, a2), best.reason, best_cols)
 
 
