@@ -16,8 +16,8 @@ excess_C = Σ_C (2 s ρ + σ)²/(4 s² m) is the exact excess of the quadratic q
 its infimum on C, Σ_T ρ²/m bounds the decrease of q along T (no division by s; or
 2 (s_T + err) ‖ρ_T‖ R when the penalty confines the sublevel set to radius R), and κ_T
 bounds −⟨S_T, V'⟩ over the sublevel set {F_U ≤ F_U(V)}: there h(V') ≤ ρ_h := F_U(V) −
-(cz + cy) because q ≥ cz + cy, and S_T = A_T + Γ_T Uᵀ gives −⟨S_T, V'⟩ ≤ ρ_h · max(a/λ1,
-b/λ2) with a, b the largest block norms of A_T, Γ_T. When a direction is flat (its
+min q ≤ h(V) + min(q(V) − cz − cy, ‖R_M M^{-1/2}‖²), and S_T = A_T + Γ_T Uᵀ gives
+−⟨S_T, V'⟩ ≤ ρ_h · max(a/λ1, b/λ2) with a, b the largest block norms of A_T, Γ_T. When a direction is flat (its
 singular value is below the factorisation's backward error) and S has weight on it that no
 penalty pays for, the bound is infinite and ``reason`` names the direction's modality and
 size. With λ = 0, S = 0 and the bound is always finite. The U-step is the same with the
@@ -284,11 +284,15 @@ class VStepCertifier:
             return _finish(step, F, np.inf, np.inf, rtol, atol, 0.0, not self.spec.full_rank, "", None)
         pen = self.l1n * terms.r_norm + self.l2n * terms.a_norm
         q_val = Fn - pen - self.nd.cz - self.nd.cy  # q minus its constant: ‖AV − Bz‖² + ‖AVU − By‖²
-        rho = (Fn - self.nd.cz - self.nd.cy) * (1 + _gamma(*Vn.shape, U.shape[1]))
         N = self._neg_gradient_n(Vn, U)
         R_M = self._residual_n(Vn, U)
         mu_uu, W = np.linalg.eigh(U @ U.T)
         m = 1.0 + np.maximum(mu_uu, 0.0)
+        # Radius of the penalty on the sublevel set: h(V') ≤ F_U(V) − min q = pen + (q(V) − min q),
+        # and q(V) − min q = ‖P_range(A) R_M M^{-1/2}‖² ≤ ‖R_M M^{-1/2}‖² (whatever the conditioning
+        # of A), or the losses themselves, whichever is smaller.
+        dec = (float(np.sqrt(np.sum((R_M @ W) ** 2 / m[None, :]))) + self._residual_error(Vn, U, R_M)) ** 2
+        rho = (pen + min(q_val, dec)) * (1 + _gamma(*Vn.shape, U.shape[1]))
         per_column = step == "representation"
         scale = max(float(RNorm(sizes).block_norms(Vn).max(initial=0.0)),
                     float(ANorm(sizes).block_norms(Vn, U).max(initial=0.0)), self.v_scale * self.beta / self.alpha)
