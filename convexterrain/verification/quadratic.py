@@ -191,6 +191,8 @@ def split_bound(
     s, s_low = spec.s, spec.s_low
     l = s.size
     mmin = float(m.min()) if m.size else 1.0
+    mmax = float(m.max()) if m.size else 1.0
+    err_T = spec.err
     G = 2.0 * s[:, None] * Rt + St
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         Hc = np.where(G == 0.0, 0.0, (G / (2.0 * s_low[:, None])) ** 2 / m[None, :])
@@ -213,14 +215,17 @@ def split_bound(
             curved = 0.0
         flat = _flat_decrease(j, l, s, spec.err, flat_rows, rho_rows, dR, mmin, radius)
         core = max(pen_gap, 0.0) + curved + flat + kappa
-        # The data perturbation ‖D − D_true‖ changes q by at most 2√q ‖E (X' − X)‖-type terms at
-        # the point and at the minimiser; the displacement is bounded by the curved excess
-        # (‖Δ_C‖² ≤ core / (s_min² m_min)) and by the penalty radius on the flat directions.
+        # The data perturbation E = D_true − D. On C it is charged through s_low = s − err; on T
+        # through s_up = s + err (the flat term). What remains is (i) 2√q ‖E Δ_C‖ + ‖E Δ_C‖² at the
+        # point and at the minimiser, with ‖Δ_C‖² ≤ core / (s_min² m_min), and (ii) the coupling
+        # of C and T through D_true, at most 2 ‖D Δ_C‖ ‖D_true Δ_T‖ ≤ 2 √(core m_max) s_up R.
         disp = np.sqrt(core / (float(s_low[j - 1]) ** 2 * mmin)) if j > 0 else 0.0
-        if j < l or spec.p > l:
-            disp = disp + (radius if np.isfinite(radius) else 0.0)
         e = data_err * disp * amplification
         pert = 2.0 * (2.0 * np.sqrt(max(q_value, 0.0)) * e + e * e)
+        if (j < l or spec.p > l) and j > 0:
+            s_up = (float(s[j]) if j < l else 0.0) + err_T
+            if s_up > 0:
+                pert += 2.0 * np.sqrt(core * mmax) * s_up * radius
         total = core + pert
         if not np.isfinite(total):
             total = float("inf")
