@@ -2,6 +2,7 @@
 
 ==========================  =====================================================================
 certificates                proven bounds on F − min F for the V-step, U-step and Eq. (3) (docs/mathematics.md §7)
+exact                       Eq. (4) in exact rational arithmetic on float data: the referee of the certificates
 kkt                         per-modality KKT residuals and Newton displacements of the V-step
 decrease                    increases of F along a solver's history (Theorem 1's first claim)
 crosscheck                  several solvers on one problem: convex steps must agree, full runs compared
