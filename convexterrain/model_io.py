@@ -21,7 +21,7 @@ reader) holding
       F − min F for V given U and U given V), or ``null``.
 
 one array per fitted array attribute
-    for TRAL ``V_`` (d, c), ``U_`` (c, r), ``x_mean_`` (d,), ``y_mean_`` (r,), ``z_mean_`` (c,),
+    for TRAL ``V_`` (d, c), ``U_`` (c, r), ``intercept_`` (c,), ``x_mean_`` (d,), ``y_mean_`` (r,), ``z_mean_`` (c,),
     ``classes_`` (c,), all numeric.
 
 Loading never unpickles (``allow_pickle=False``); a file that is not such an archive, lacks
@@ -266,7 +266,8 @@ def _check_tral(est) -> str | None:
     if V.ndim != 2 or U.ndim != 2:
         return f"V_ and U_ must be matrices, got shapes {V.shape} and {U.shape}"
     c, r = V.shape[1], U.shape[1]
-    expected = {"V_": (d, c), "U_": (c, r), "x_mean_": (d,), "y_mean_": (r,), "z_mean_": (c,), "classes_": (c,)}
+    expected = {"V_": (d, c), "U_": (c, r), "intercept_": (c,), "x_mean_": (d,), "y_mean_": (r,), "z_mean_": (c,),
+                "classes_": (c,)}
     for a, shape in expected.items():
         if getattr(est, a).shape != shape:
             return f"{a} has shape {getattr(est, a).shape}, expected {shape}"
@@ -289,7 +290,7 @@ def _register_tral() -> None:
 
     register_model("TRAL", ModelSpec(
         cls=TRAL,
-        arrays=("V_", "U_", "x_mean_", "y_mean_", "z_mean_", "classes_"),
+        arrays=("V_", "U_", "intercept_", "x_mean_", "y_mean_", "z_mean_", "classes_"),
         scalars=("modality_sizes_", "n_features_in_", "objective_", "n_iter_", "converged_", "history_"),
         check=_check_tral, restore=_restore_tral))
 

@@ -66,15 +66,17 @@ def _terms(est, ds) -> dict:
     from ..tral.objective import objective_terms
     from ..tral.stats import LeastSquaresData
 
-    data = LeastSquaresData.raw(ds.X - est.x_mean_, ds.Y - est.y_mean_, ds.Z - est.z_mean_)
-    return objective_terms(est.V_, est.U_, data, est.modality_sizes_, est.lam1, est.lam2).as_dict()
+    data = LeastSquaresData.raw(*est.problem_arrays(ds.X, ds.Y, ds.terrain))
+    V, U, sizes = est.problem_solution()
+    return objective_terms(V, U, data, sizes, est.lam1, est.lam2).as_dict()
 
 
 def _print_fit_report(rep: dict) -> None:
     from ..report import format_table
 
     print(rep["dataset"])
-    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} (centred data; docs/mathematics.md §2)\n")
+    print(f"Eq. (4) with lam1 = {rep['lam1']}, lam2 = {rep['lam2']} "
+          "(intercept: a constant feature, docs/mathematics.md §10)\n")
     rows = []
     for name, f in rep["fits"].items():
         if "error" in f:
@@ -121,14 +123,14 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def model_certificate(est, ds) -> dict:
     """Partial-optimality certificate of a fitted TRAL on the data it was fitted on (docs/mathematics.md §7).
 
-    The fit solved Eq. (4) on centred data, so the certificate is computed there; the terrain
-    one-hot columns follow the model's ``classes_``.
+    The certificate is computed on Eq. (4) as the fit saw it (:meth:`TRAL.problem_arrays`,
+    with the intercept treatment of docs/mathematics.md §10).
     """
     from ..verification import certify_partial
 
-    Z = (ds.terrain[:, None] == np.asarray(est.classes_)[None, :]).astype(float)
-    cert = certify_partial(est.V_, est.U_, ds.X - est.x_mean_, ds.Y - est.y_mean_, Z - est.z_mean_,
-                           est.modality_sizes_, est.lam1, est.lam2)
+    X, Y, Z = est.problem_arrays(ds.X, ds.Y, ds.terrain)
+    V, U, sizes = est.problem_solution()
+    cert = certify_partial(V, U, X, Y, Z, sizes, est.lam1, est.lam2)
     return {"kind": "partial_optimality", "ok": cert.ok, "summary": cert.summary, "objective": cert.objective,
             "v_step_bound": cert.v_step.bound, "u_step_bound": cert.u_step.bound, "rtol": cert.v_step.rtol}
 
