@@ -12,7 +12,9 @@ import argparse
 import importlib
 
 #: paper name -> module of convexterrain.repro implementing its reproduction.
-REPRODUCTIONS: dict[str, str] = {}
+REPRODUCTIONS: dict[str, str] = {
+    "tral": "convexterrain.repro.tral",
+}
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

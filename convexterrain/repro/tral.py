@@ -1,0 +1,264 @@
+"""TRAL paper (Siva et al.): Tables I–II, Figs. 4–6, the λ sweep and the Sec. V claims.
+
+``convexterrain reproduce tral [--quick] [--out DIR]`` runs the protocols of
+:mod:`.tral_protocol` on the default simulated dataset (:func:`default_dataset`) and writes
+into DIR (default ``paper_repro/tral/results``):
+
+==================  ====================================================================
+manifest.json       versions, seed, parameters, git revision, dataset, wall time
+paper_numbers.csv   the paper's Tables I and II
+runs.csv            RMSE and ER of every test run, per protocol, fold and method
+fits.csv            per fit: chosen hyper-parameters, validation scores, training time;
+                    TRAL rows also solver, objective, iterations, status, certificate
+importance.csv      normalised modality importances of every TRAL fit
+lambda_sweep.csv    λ1 = λ2 sweep on the first familiar fold
+timing.json         per-frame feature extraction and TRAL prediction times (640 × 480)
+table1/2.csv, .md   Tables I (familiar) and II (unfamiliar), ours beside the paper's
+fig4/5/6.png        per-terrain box plots (familiar, unfamiliar); modality importance
+lambda_sweep.png    mean RMSE against λ
+claims.md, .json    each Sec. V claim with its verdict and evidence
+==================  ====================================================================
+
+``--quick`` is a smoke test of the whole pipeline, not a result: 4 runs per terrain, the
+first 6 columns of every modality, 2 familiar and 2 unfamiliar folds, 3 TRAL iterations,
+no sweep, one timed frame at 160 × 120.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .. import features
+from .._io import atomic_write
+from ..data import TerrainDataset
+from ..estimators import TRAL
+from ..metrics import per_run_scores
+from ..sim.run import simulate_run
+from .cache import default_dataset
+from .terrain_dataset import _mp_context
+from .tral_claims import (
+    claims_markdown,
+    fig6_claims,
+    naming_note,
+    ordering_claims,
+    stability_claim,
+    timing_claims,
+)
+from .tral_outputs import draw_all, paper_rows, write_csv, write_tables
+from .tral_paper import METHODS
+from .tral_protocol import (
+    GRIDS,
+    GROUND_VELOCITY,
+    INNER_FOLDS,
+    FeaturePrep,
+    FoldResult,
+    TRALConfig,
+    familiar_splits,
+    iter_splits,
+    run_fold,
+)
+
+SWEEP_LAMBDAS = (0.05, 0.5, 5.0, 50.0, 500.0)
+QUICK = {"runs_per_terrain": 4, "columns_per_modality": 6, "n_folds": 2, "unfamiliar_folds": 2, "max_iter": 3}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
+    parser.add_argument("--folds", type=int, default=3, help="familiar-terrain folds (default 3)")
+    parser.add_argument("--solver", default="mm", help="TRAL solver (default mm)")
+    parser.add_argument("--max-iter", type=int, default=None, help="TRAL iteration budget per fit (default 10)")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the λ sweep")
+    parser.add_argument("--from-results", action="store_true",
+                        help="only redraw tables, figures and claims from the files already in --out")
+    parser.add_argument("--jobs", type=int, default=1, help="folds fitted in parallel processes (default 1)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def quick_dataset(ds: TerrainDataset, runs_per_terrain: int, columns_per_modality: int) -> TerrainDataset:
+    """The first runs of every terrain and the first columns of every modality (``--quick``)."""
+    keep_runs = np.concatenate([np.unique(ds.run_ids[ds.terrain == t])[:runs_per_terrain]
+                                for t in range(len(ds.terrain_names))])
+    rows = np.isin(ds.run_ids, keep_runs)
+    starts = np.concatenate([[0], np.cumsum(ds.modality_sizes)[:-1]])
+    cols = np.concatenate([s + np.arange(min(k, columns_per_modality)) for s, k in zip(starts, ds.modality_sizes)])
+    return TerrainDataset(X=ds.X[np.ix_(rows, cols)], Y=ds.Y[rows], terrain=ds.terrain[rows],
+                          terrain_names=ds.terrain_names,
+                          modalities=tuple((n, min(k, columns_per_modality)) for n, k in ds.modalities),
+                          run_ids=ds.run_ids[rows], control_names=ds.control_names,
+                          meta={"quick_subset_of": {k: ds.meta.get(k) for k in ("sim_version", "seed")}})
+
+
+def git_revision() -> str | None:
+    """The repository's HEAD commit when run from a git checkout, else None."""
+    try:
+        here = Path(__file__).resolve().parent
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=here, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    return out.stdout.strip() + ("+uncommitted" if dirty.stdout.strip() else "")
+
+
+def versions() -> dict:
+    out = {"python": sys.version.split()[0], "platform": platform.platform(), "cpu_count": os.cpu_count()}
+    for pkg in ("convexterrain", "numpy", "scipy", "scikit-learn", "cvxpy", "clarabel", "opencv-python-headless",
+                "matplotlib"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def lambda_sweep(ds: TerrainDataset, cfg: TRALConfig, seed: int, n_folds: int) -> list[dict]:
+    """TRAL with λ1 = λ2 = λ over :data:`SWEEP_LAMBDAS` on the first familiar fold (Sec. V-B claim)."""
+    split = familiar_splits(ds, n_folds, seed)[0]
+    prep = FeaturePrep(ds.X[split.train], ds.modality_sizes)
+    Xtr, Xte = prep.transform(ds.X[split.train]), prep.transform(ds.X[split.test])
+    rows = []
+    for lam in SWEEP_LAMBDAS:
+        est = TRAL(lam1=lam, lam2=lam, solver=cfg.solver, max_iter=cfg.max_iter, time_limit=cfg.time_limit,
+                   tol=cfg.tol).fit(Xtr, ds.Y[split.train], ds.terrain[split.train], prep.sizes)
+        pred = est.predict(Xte)
+        scores = per_run_scores(ds.Y[split.test, GROUND_VELOCITY], pred[:, GROUND_VELOCITY], ds.run_ids[split.test])
+        rmse = np.array([s[0] for s in scores.values()])
+        er = np.array([s[1] for s in scores.values()])
+        rows.append({"lam": lam, "rmse_mean": rmse.mean(), "rmse_std": rmse.std(ddof=1),
+                     "er_percent_mean": 100 * er.mean(), "objective": est.objective_, "n_iter": est.n_iter_,
+                     "status": est.result_.status})
+    return rows
+
+
+def frame_timing(ds: TerrainDataset, n_frames: int, width: int, height: int, seed: int) -> dict:
+    """Median per-frame time of feature extraction and of TRAL's Eq. (6) on one frame.
+
+    Frames come from one simulated grass run at the given resolution; rendering is not timed.
+    OpenCV runs on one thread; numpy's BLAS threads are fixed when numpy is imported, so
+    the prediction (a d × r product) is timed as configured by the environment (recorded).
+    """
+    import cv2
+
+    threads_before = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        run = simulate_run("grass", np.random.SeedSequence(seed), duration=4.0, width=width, height=height)
+        frames = np.flatnonzero(run.frame_times >= 1.0)[:n_frames]
+        ext = []
+        for i in frames:
+            fr = run.render(int(i))
+            t_imu, imu = run.window("imu", int(i), 1.0)
+            t_od, od = run.window("odometry", int(i), 1.0)
+            t0 = time.perf_counter()
+            blocks = features.extract_frame_features(fr.rgb, fr.depth, fr.points, imu=(t_imu, imu[:, :3], imu[:, 3:]),
+                                                     odom=(t_od, od[:, :2].mean(axis=1), od[:, 2]))
+            ext.append(time.perf_counter() - t0)
+        x = np.concatenate([b for _, b in blocks])[None, :]
+    finally:
+        cv2.setNumThreads(threads_before)
+    d = x.shape[1]
+    rng = np.random.default_rng(seed)
+    W = rng.standard_normal((d, ds.Y.shape[1]))  # timing only: Eq. (6) costs the same for any W = VU
+    pred = []
+    for _ in range(1000):
+        t0 = time.perf_counter()
+        _ = x @ W
+        pred.append(time.perf_counter() - t0)
+    return {"feature_extraction_s_median": float(np.median(ext)), "tral_prediction_s_median": float(np.median(pred)),
+            "n_frames": len(ext), "n_predictions": len(pred), "width": width, "height": height, "d": d,
+            "threads": "OpenCV 1 thread, BLAS threads " + str(os.environ.get("OPENBLAS_NUM_THREADS", "default"))}
+
+
+def _run_fold_task(task: tuple) -> FoldResult:
+    return run_fold(*task)
+
+
+def finish(out: Path) -> list[dict]:
+    """Tables, figures and claims from the saved files (also what ``--from-results`` runs)."""
+    tables = write_tables(out)
+    draw_all(out)
+    timing = json.loads((out / "timing.json").read_text()) if (out / "timing.json").exists() else {}
+    claims = ordering_claims(tables)
+    stab = stability_claim(out)
+    claims += ([stab] if stab else []) + fig6_claims(out) + timing_claims(timing) + [naming_note()]
+    atomic_write(out / "claims.json", lambda fh: json.dump(claims, fh, indent=1, ensure_ascii=False), binary=False)
+    atomic_write(out / "claims.md", lambda fh: fh.write(claims_markdown(claims)), binary=False)
+    return claims
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out or "paper_repro/tral/results")
+    out.mkdir(parents=True, exist_ok=True)
+    if args.from_results:
+        for c in finish(out):
+            print(f"[{c['verdict'] or '-'}] {c['claim']}")
+        return 0
+    started = time.perf_counter()
+    quick = bool(args.quick)
+    ds = default_dataset(progress=not args.quiet)
+    if quick:
+        ds = quick_dataset(ds, QUICK["runs_per_terrain"], QUICK["columns_per_modality"])
+    n_folds = QUICK["n_folds"] if quick else int(args.folds)
+    unfamiliar_folds = QUICK["unfamiliar_folds"] if quick else None
+    max_iter = args.max_iter if args.max_iter is not None else (QUICK["max_iter"] if quick else TRALConfig.max_iter)
+    cfg = TRALConfig(solver=args.solver, max_iter=max_iter)
+    splits = list(iter_splits(ds, n_folds, args.seed, unfamiliar_folds))
+    result = FoldResult()
+    tasks = [(ds, split, METHODS, cfg, args.seed) for split in splits]
+    with tqdm(total=len(splits), desc="TRAL reproduction", unit="fold", disable=args.quiet) as bar:
+        if args.jobs > 1:
+            with ProcessPoolExecutor(max_workers=args.jobs, mp_context=_mp_context()) as pool:
+                futures = [pool.submit(_run_fold_task, t) for t in tasks]
+                for _ in as_completed(futures):
+                    bar.update()
+                folds = [f.result() for f in futures]  # in split order: results do not depend on jobs
+        else:
+            folds = []
+            for task in tasks:
+                folds.append(_run_fold_task(task))
+                bar.update()
+    for fold in folds:
+        result.runs += fold.runs
+        result.fits += fold.fits
+        result.importance += fold.importance
+    write_csv(out / "paper_numbers.csv", paper_rows())
+    write_csv(out / "runs.csv", result.runs)
+    write_csv(out / "fits.csv", result.fits)
+    write_csv(out / "importance.csv", result.importance)
+    if not (quick or args.no_sweep):
+        write_csv(out / "lambda_sweep.csv", lambda_sweep(ds, cfg, args.seed, n_folds))
+    else:
+        (out / "lambda_sweep.csv").unlink(missing_ok=True)
+    timing = frame_timing(ds, 1 if quick else 20, 160 if quick else 640, 120 if quick else 480, args.seed)
+    atomic_write(out / "timing.json", lambda fh: json.dump(timing, fh, indent=1), binary=False)
+    manifest = {
+        "reproduction": "tral", "quick": quick, "seed": args.seed, "familiar_folds": n_folds,
+        "unfamiliar_folds": unfamiliar_folds or len(ds.terrain_names), "tral": asdict(cfg),
+        "grids": GRIDS, "inner_folds": INNER_FOLDS, "sweep_lambdas": list(SWEEP_LAMBDAS) if not quick else [],
+        "quick_settings": QUICK if quick else None, "dataset": repr(ds),
+        "dataset_meta": {k: ds.meta.get(k) for k in ("sim_version", "seed", "n_instances", "width", "height")},
+        "git_revision": git_revision(), "versions": versions(), "wall_time_s": time.perf_counter() - started,
+    }
+    atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
+    claims = finish(out)
+    if not args.quiet:
+        print((out / "table1.md").read_text())
+        print((out / "table2.md").read_text())
+        for c in claims:
+            print(f"[{c['verdict'] or '-'}] {c['claim']}")
+        print(f"results in {out}")
+    return 0
