@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from convexterrain import TerrainDataset
 from convexterrain.data.synthetic import make_tral_instance
 
 
@@ -18,3 +19,30 @@ def small():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+# ----------------------------------------------- terrain runs (TRAL baselines and protocols)
+def make_runs_dataset(n_terrains: int = 4, runs: int = 4, length: int = 12, sizes: tuple[int, ...] = (3, 4, 2),
+                      separation: float = 6.0, seed: int = 0) -> TerrainDataset:
+    """Runs of one terrain each; the first modality carries the terrain, controls depend on it."""
+    rng = np.random.default_rng(seed)
+    d = sum(sizes)
+    centres = np.zeros((n_terrains, d))
+    centres[:, : sizes[0]] = separation * rng.standard_normal((n_terrains, sizes[0]))
+    speed = np.linspace(1.5, 0.4, n_terrains)
+    X, Y, terrain, run_ids = [], [], [], []
+    for t in range(n_terrains):
+        for k in range(runs):
+            X.append(centres[t] + rng.standard_normal((length, d)))
+            Y.append(np.column_stack([speed[t] + 0.02 * rng.standard_normal(length),
+                                      0.05 * rng.standard_normal(length)]))
+            terrain += [t] * length
+            run_ids += [t * runs + k] * length
+    return TerrainDataset(X=np.vstack(X), Y=np.vstack(Y), terrain=np.array(terrain),
+                          terrain_names=tuple(f"t{t}" for t in range(n_terrains)),
+                          modalities=tuple((f"m{j}", s) for j, s in enumerate(sizes)), run_ids=np.array(run_ids))
+
+
+@pytest.fixture(scope="session")
+def runs_dataset() -> TerrainDataset:
+    return make_runs_dataset()

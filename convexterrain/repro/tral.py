@@ -71,7 +71,7 @@ from .tral_protocol import (
     run_fold,
 )
 
-SWEEP_LAMBDAS = (0.05, 0.5, 5.0, 50.0, 500.0)
+SWEEP_LAMBDAS = (0.05, 0.5, 5.0, 500.0)
 QUICK = {"runs_per_terrain": 4, "columns_per_modality": 6, "n_folds": 2, "unfamiliar_folds": 2, "max_iter": 3}
 
 
@@ -183,8 +183,24 @@ def frame_timing(ds: TerrainDataset, n_frames: int, width: int, height: int, see
             "threads": "OpenCV 1 thread, BLAS threads " + str(os.environ.get("OPENBLAS_NUM_THREADS", "default"))}
 
 
-def _run_fold_task(task: tuple) -> FoldResult:
-    return run_fold(*task)
+def _run_task(task: tuple[str, tuple]) -> object:
+    kind, task_args = task
+    return run_fold(*task_args) if kind == "fold" else lambda_sweep(*task_args)
+
+
+def _write_partial(out: Path, tasks: list, done: dict[int, object]) -> None:
+    """The CSV files of every completed task, in task order."""
+    result = FoldResult()
+    for i in sorted(done):
+        if tasks[i][0] == "fold":
+            result.runs += done[i].runs
+            result.fits += done[i].fits
+            result.importance += done[i].importance
+        else:
+            write_csv(out / "lambda_sweep.csv", done[i])
+    write_csv(out / "runs.csv", result.runs)
+    write_csv(out / "fits.csv", result.fits)
+    write_csv(out / "importance.csv", result.importance)
 
 
 def finish(out: Path) -> list[dict]:
@@ -217,33 +233,23 @@ def run(args: argparse.Namespace) -> int:
     max_iter = args.max_iter if args.max_iter is not None else (QUICK["max_iter"] if quick else TRALConfig.max_iter)
     cfg = TRALConfig(solver=args.solver, max_iter=max_iter)
     splits = list(iter_splits(ds, n_folds, args.seed, unfamiliar_folds))
-    result = FoldResult()
-    tasks = [(ds, split, METHODS, cfg, args.seed) for split in splits]
-    with tqdm(total=len(splits), desc="TRAL reproduction", unit="fold", disable=args.quiet) as bar:
-        if args.jobs > 1:
-            with ProcessPoolExecutor(max_workers=args.jobs, mp_context=_mp_context()) as pool:
-                futures = [pool.submit(_run_fold_task, t) for t in tasks]
-                for _ in as_completed(futures):
-                    bar.update()
-                folds = [f.result() for f in futures]  # in split order: results do not depend on jobs
-        else:
-            folds = []
-            for task in tasks:
-                folds.append(_run_fold_task(task))
-                bar.update()
-    for fold in folds:
-        result.runs += fold.runs
-        result.fits += fold.fits
-        result.importance += fold.importance
     write_csv(out / "paper_numbers.csv", paper_rows())
-    write_csv(out / "runs.csv", result.runs)
-    write_csv(out / "fits.csv", result.fits)
-    write_csv(out / "importance.csv", result.importance)
-    if not (quick or args.no_sweep):
-        write_csv(out / "lambda_sweep.csv", lambda_sweep(ds, cfg, args.seed, n_folds))
-    else:
+    sweep = not (quick or args.no_sweep)
+    if not sweep:
         (out / "lambda_sweep.csv").unlink(missing_ok=True)
-    timing = frame_timing(ds, 1 if quick else 20, 160 if quick else 640, 120 if quick else 480, args.seed)
+    # Folds and the sweep are independent tasks. The CSV files are rewritten after each
+    # completed fold (in split order), so an interrupted run leaves usable partial results.
+    tasks = [("sweep", (ds, cfg, args.seed, n_folds))] if sweep else []
+    tasks += [("fold", (ds, split, METHODS, cfg, args.seed)) for split in splits]
+    done: dict[int, object] = {}
+    with tqdm(total=len(tasks), desc="TRAL reproduction", unit="task", disable=args.quiet) as bar:
+        with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=_mp_context()) as pool:
+            futures = {pool.submit(_run_task, t): i for i, t in enumerate(tasks)}
+            for fut in as_completed(futures):
+                done[futures[fut]] = fut.result()
+                _write_partial(out, tasks, done)
+                bar.update()
+    timing = frame_timing(ds, 1 if quick else 5, 160 if quick else 640, 120 if quick else 480, args.seed)
     atomic_write(out / "timing.json", lambda fh: json.dump(timing, fh, indent=1), binary=False)
     manifest = {
         "reproduction": "tral", "quick": quick, "seed": args.seed, "familiar_folds": n_folds,
