@@ -20,7 +20,7 @@ claims.md, .json    each Sec. V claim with its verdict and evidence
 ==================  ====================================================================
 
 ``--quick`` is a smoke test of the whole pipeline, not a result: 4 runs per terrain, the
-first 6 columns of every modality, 2 familiar and 2 unfamiliar folds, 3 TRAL iterations,
+first 4 columns of every modality, 2 familiar and 2 unfamiliar folds, 3 TRAL iterations,
 no sweep, one timed frame at 160 × 120.
 """
 
@@ -57,7 +57,7 @@ from .tral_claims import (
     stability_claim,
     timing_claims,
 )
-from .tral_outputs import draw_all, paper_rows, write_csv, write_tables
+from .tral_outputs import draw_all, paper_rows, read_csv, write_csv, write_tables
 from .tral_paper import METHODS
 from .tral_protocol import (
     GRIDS,
@@ -72,7 +72,7 @@ from .tral_protocol import (
 )
 
 SWEEP_LAMBDAS = (0.05, 0.5, 5.0, 500.0)
-QUICK = {"runs_per_terrain": 4, "columns_per_modality": 6, "n_folds": 2, "unfamiliar_folds": 2, "max_iter": 3}
+QUICK = {"runs_per_terrain": 4, "columns_per_modality": 4, "n_folds": 2, "unfamiliar_folds": 2, "max_iter": 3}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -203,6 +203,41 @@ def _write_partial(out: Path, tasks: list, done: dict[int, object]) -> None:
     write_csv(out / "importance.csv", result.importance)
 
 
+def _setup(args: argparse.Namespace) -> tuple[TerrainDataset, TRALConfig, int, int | None]:
+    """Dataset, TRAL configuration and fold counts of a run (``--quick`` or full)."""
+    quick = bool(args.quick)
+    ds = default_dataset(progress=not args.quiet)
+    if quick:
+        ds = quick_dataset(ds, QUICK["runs_per_terrain"], QUICK["columns_per_modality"])
+    n_folds = QUICK["n_folds"] if quick else int(args.folds)
+    unfamiliar_folds = QUICK["unfamiliar_folds"] if quick else None
+    max_iter = args.max_iter if args.max_iter is not None else (QUICK["max_iter"] if quick else TRALConfig.max_iter)
+    return ds, TRALConfig(solver=args.solver, max_iter=max_iter), n_folds, unfamiliar_folds
+
+
+def write_timing(out: Path, ds: TerrainDataset, quick: bool, seed: int) -> None:
+    timing = frame_timing(ds, 1 if quick else 5, 160 if quick else 640, 120 if quick else 480, seed)
+    atomic_write(out / "timing.json", lambda fh: json.dump(timing, fh, indent=1), binary=False)
+
+
+def write_manifest(out: Path, args: argparse.Namespace, ds: TerrainDataset, cfg: TRALConfig, n_folds: int,
+                   unfamiliar_folds: int | None, wall_time: float | None) -> None:
+    """The manifest; ``wall_time`` None marks a run that was interrupted (completed folds listed)."""
+    quick = bool(args.quick)
+    completed = sorted({(f["protocol"], int(f["fold"])) for f in read_csv(out / "fits.csv")}) \
+        if (out / "fits.csv").exists() else []
+    manifest = {
+        "reproduction": "tral", "quick": quick, "seed": args.seed, "familiar_folds": n_folds,
+        "unfamiliar_folds": unfamiliar_folds or len(ds.terrain_names), "tral": asdict(cfg),
+        "grids": GRIDS, "inner_folds": INNER_FOLDS, "sweep_lambdas": list(SWEEP_LAMBDAS) if not quick else [],
+        "quick_settings": QUICK if quick else None, "dataset": repr(ds),
+        "dataset_meta": {k: ds.meta.get(k) for k in ("sim_version", "seed", "n_instances", "width", "height")},
+        "git_revision": git_revision(), "versions": versions(), "wall_time_s": wall_time,
+        "interrupted": wall_time is None, "completed_folds": [f"{p} {k}" for p, k in completed],
+    }
+    atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
+
+
 def finish(out: Path) -> list[dict]:
     """Tables, figures and claims from the saved files (also what ``--from-results`` runs)."""
     tables = write_tables(out)
@@ -220,18 +255,19 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or "paper_repro/tral/results")
     out.mkdir(parents=True, exist_ok=True)
     if args.from_results:
+        # An interrupted run leaves its completed folds but no timing or manifest: add them.
+        if not (out / "timing.json").exists() or not (out / "manifest.json").exists():
+            ds, cfg, n_folds, unfamiliar_folds = _setup(args)
+            if not (out / "timing.json").exists():
+                write_timing(out, ds, bool(args.quick), args.seed)
+            if not (out / "manifest.json").exists():
+                write_manifest(out, args, ds, cfg, n_folds, unfamiliar_folds, None)
         for c in finish(out):
             print(f"[{c['verdict'] or '-'}] {c['claim']}")
         return 0
     started = time.perf_counter()
+    ds, cfg, n_folds, unfamiliar_folds = _setup(args)
     quick = bool(args.quick)
-    ds = default_dataset(progress=not args.quiet)
-    if quick:
-        ds = quick_dataset(ds, QUICK["runs_per_terrain"], QUICK["columns_per_modality"])
-    n_folds = QUICK["n_folds"] if quick else int(args.folds)
-    unfamiliar_folds = QUICK["unfamiliar_folds"] if quick else None
-    max_iter = args.max_iter if args.max_iter is not None else (QUICK["max_iter"] if quick else TRALConfig.max_iter)
-    cfg = TRALConfig(solver=args.solver, max_iter=max_iter)
     splits = list(iter_splits(ds, n_folds, args.seed, unfamiliar_folds))
     write_csv(out / "paper_numbers.csv", paper_rows())
     sweep = not (quick or args.no_sweep)
@@ -243,23 +279,20 @@ def run(args: argparse.Namespace) -> int:
     tasks += [("fold", (ds, split, METHODS, cfg, args.seed)) for split in splits]
     done: dict[int, object] = {}
     with tqdm(total=len(tasks), desc="TRAL reproduction", unit="task", disable=args.quiet) as bar:
-        with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=_mp_context()) as pool:
-            futures = {pool.submit(_run_task, t): i for i, t in enumerate(tasks)}
-            for fut in as_completed(futures):
-                done[futures[fut]] = fut.result()
+        if args.jobs > 1:
+            with ProcessPoolExecutor(max_workers=args.jobs, mp_context=_mp_context()) as pool:
+                futures = {pool.submit(_run_task, t): i for i, t in enumerate(tasks)}
+                for fut in as_completed(futures):
+                    done[futures[fut]] = fut.result()
+                    _write_partial(out, tasks, done)
+                    bar.update()
+        else:
+            for i, task in enumerate(tasks):
+                done[i] = _run_task(task)
                 _write_partial(out, tasks, done)
                 bar.update()
-    timing = frame_timing(ds, 1 if quick else 5, 160 if quick else 640, 120 if quick else 480, args.seed)
-    atomic_write(out / "timing.json", lambda fh: json.dump(timing, fh, indent=1), binary=False)
-    manifest = {
-        "reproduction": "tral", "quick": quick, "seed": args.seed, "familiar_folds": n_folds,
-        "unfamiliar_folds": unfamiliar_folds or len(ds.terrain_names), "tral": asdict(cfg),
-        "grids": GRIDS, "inner_folds": INNER_FOLDS, "sweep_lambdas": list(SWEEP_LAMBDAS) if not quick else [],
-        "quick_settings": QUICK if quick else None, "dataset": repr(ds),
-        "dataset_meta": {k: ds.meta.get(k) for k in ("sim_version", "seed", "n_instances", "width", "height")},
-        "git_revision": git_revision(), "versions": versions(), "wall_time_s": time.perf_counter() - started,
-    }
-    atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
+    write_timing(out, ds, quick, args.seed)
+    write_manifest(out, args, ds, cfg, n_folds, unfamiliar_folds, time.perf_counter() - started)
     claims = finish(out)
     if not args.quiet:
         print((out / "table1.md").read_text())

@@ -141,7 +141,7 @@ def timing_claims(timing: dict) -> list[dict]:
         {"claim": "80 Hz without feature extraction (TRAL, Eq. 6, one frame)",
          "verdict": "agrees" if 1 / pred >= 80 else "disagrees",
          "evidence": f"{pred * 1e6:.1f} µs per frame ({1 / pred:,.0f} Hz), median of {timing['n_predictions']}"},
-        {"claim": "20 Hz including feature extraction (640 × 480)",
+        {"claim": f"20 Hz including feature extraction ({timing['width']} × {timing['height']})",
          "verdict": "agrees" if 1 / (feat + pred) >= 20 else "disagrees",
          "evidence": f"{(feat + pred) * 1e3:.1f} ms per frame ({1 / (feat + pred):.1f} Hz), median of "
                      f"{timing['n_frames']} simulated {timing['width']}×{timing['height']} frames, "
