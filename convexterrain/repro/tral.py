@@ -83,6 +83,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-sweep", action="store_true", help="skip the λ sweep")
     parser.add_argument("--from-results", action="store_true",
                         help="only redraw tables, figures and claims from the files already in --out")
+    parser.add_argument("--only", default=None,
+                        help="run only these folds, e.g. 'unfamiliar:2,unfamiliar:3' (no sweep); see --merge")
+    parser.add_argument("--merge", nargs="*", default=(),
+                        help="with --from-results: first append the folds saved in these results directories")
     parser.add_argument("--jobs", type=int, default=1, help="folds fitted in parallel processes (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -238,6 +242,16 @@ def write_manifest(out: Path, args: argparse.Namespace, ds: TerrainDataset, cfg:
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
 
 
+def merge_results(out: Path, other: Path) -> None:
+    """Append the per-fold files of another results directory (folds run as separate processes)."""
+    for name in ("runs.csv", "fits.csv", "importance.csv"):
+        mine = read_csv(out / name) if (out / name).exists() else []
+        seen = {(r["protocol"], r["fold"]) for r in mine}
+        mine += [r for r in read_csv(other / name) if (r["protocol"], r["fold"]) not in seen]
+        order = {"familiar": 0, "unfamiliar": 1}
+        write_csv(out / name, sorted(mine, key=lambda r: (order[r["protocol"]], int(r["fold"]))))
+
+
 def finish(out: Path) -> list[dict]:
     """Tables, figures and claims from the saved files (also what ``--from-results`` runs)."""
     tables = write_tables(out)
@@ -255,6 +269,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or "paper_repro/tral/results")
     out.mkdir(parents=True, exist_ok=True)
     if args.from_results:
+        for other in args.merge:
+            merge_results(out, Path(other))
         # An interrupted run leaves its completed folds but no timing or manifest: add them.
         if not (out / "timing.json").exists() or not (out / "manifest.json").exists():
             ds, cfg, n_folds, unfamiliar_folds = _setup(args)
@@ -269,8 +285,11 @@ def run(args: argparse.Namespace) -> int:
     ds, cfg, n_folds, unfamiliar_folds = _setup(args)
     quick = bool(args.quick)
     splits = list(iter_splits(ds, n_folds, args.seed, unfamiliar_folds))
+    if args.only:
+        wanted = {tuple(item.split(":")) for item in args.only.split(",")}
+        splits = [sp for sp in splits if (sp.protocol, str(sp.fold)) in wanted]
     write_csv(out / "paper_numbers.csv", paper_rows())
-    sweep = not (quick or args.no_sweep)
+    sweep = not (quick or args.no_sweep or args.only)
     if not sweep:
         (out / "lambda_sweep.csv").unlink(missing_ok=True)
     # Folds and the sweep are independent tasks. The CSV files are rewritten after each
