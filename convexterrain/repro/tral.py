@@ -226,7 +226,7 @@ def write_timing(out: Path, ds: TerrainDataset, quick: bool, seed: int) -> None:
 
 def write_manifest(out: Path, args: argparse.Namespace, ds: TerrainDataset, cfg: TRALConfig, n_folds: int,
                    unfamiliar_folds: int | None, wall_time: float | None) -> None:
-    """The manifest; ``wall_time`` None marks a run that was interrupted (completed folds listed)."""
+    """The manifest; ``wall_time`` is None when it is written by ``--from-results`` (see ``note``)."""
     quick = bool(args.quick)
     completed = sorted({(f["protocol"], int(f["fold"])) for f in read_csv(out / "fits.csv")}) \
         if (out / "fits.csv").exists() else []
@@ -237,7 +237,10 @@ def write_manifest(out: Path, args: argparse.Namespace, ds: TerrainDataset, cfg:
         "quick_settings": QUICK if quick else None, "dataset": repr(ds),
         "dataset_meta": {k: ds.meta.get(k) for k in ("sim_version", "seed", "n_instances", "width", "height")},
         "git_revision": git_revision(), "versions": versions(), "wall_time_s": wall_time,
-        "interrupted": wall_time is None, "completed_folds": [f"{p} {k}" for p, k in completed],
+        "completed_folds": [f"{p} {k}" for p, k in completed],
+        "complete": len(completed) == n_folds + (unfamiliar_folds or len(ds.terrain_names)),
+        "note": None if wall_time is not None else
+        "manifest written by --from-results: the folds were run by separate or interrupted processes",
     }
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
 
