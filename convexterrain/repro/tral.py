@@ -317,8 +317,9 @@ def run(args: argparse.Namespace) -> int:
     write_manifest(out, args, ds, cfg, n_folds, unfamiliar_folds, time.perf_counter() - started)
     claims = finish(out)
     if not args.quiet:
-        print((out / "table1.md").read_text())
-        print((out / "table2.md").read_text())
+        for name in ("table1.md", "table2.md"):  # a run with --only may have one protocol only
+            if (out / name).exists():
+                print((out / name).read_text())
         for c in claims:
             print(f"[{c['verdict'] or '-'}] {c['claim']}")
         print(f"results in {out}")
