@@ -13,6 +13,7 @@ import importlib
 
 #: paper name -> module of convexterrain.repro implementing its reproduction.
 REPRODUCTIONS: dict[str, str] = {
+    "tral": "convexterrain.repro.tral",
     "rtile": "convexterrain.repro.rtile",
     "pu": "convexterrain.repro.pu",
 }
