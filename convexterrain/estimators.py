@@ -47,7 +47,8 @@ class TRAL:
         Weight of the A-norm ‖VU‖_A (Eq. 5), modality sparsity for behaviour.
     solver : {"mm", "paper", "alternating", "fast"}, default "mm"
         ``mm`` is the corrected monotone algorithm, ``paper`` Algorithm 1 as printed,
-        ``alternating`` exact conic block steps; ``fast`` is not implemented yet.
+        ``alternating`` exact conic block steps; ``fast`` exact zero blocks and a
+        certified stop (``tol`` is then the relative duality gap of both block steps).
     tol : float, default 1e-8
         Relative change of F at which the solver stops.
     max_iter : int, default 500

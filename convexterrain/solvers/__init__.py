@@ -4,7 +4,7 @@
 paper      Algorithm 1 exactly as printed (keeps its flaws; docs/mathematics.md §4)
 mm         corrected majorise–minimise / IRLS, monotone (docs/mathematics.md §5)
 alternating exact block minimisation, conic V- and U-steps via cvxpy (docs/mathematics.md §6)
-fast       first-order method: not implemented yet (raises NotImplementedError)
+fast       exact zeros, duality-gap stopping, sufficient statistics only (fast_*.py)
 ========== =============================================================================
 """
 

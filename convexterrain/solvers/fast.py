@@ -1,19 +1,168 @@
-"""First-order (``fast``) solver: not implemented yet.
+"""The ``fast`` solver: exact zero blocks, certified stopping, sufficient statistics only.
 
-Planned as its own issue: an accelerated proximal-gradient method on the V-step needs
-the prox of ``λ2 Σ_j ‖V^j U‖_F`` in V-space, which has no closed form for general U.
-Until it lands, selecting it raises ``NotImplementedError`` rather than running
-something else under its name.
+Method. Eq. (4) is biconvex (docs/mathematics.md §3), so the solver alternates the two
+convex block steps, as ``mm`` and ``alternating`` do, but solves each one with a
+first-order method that produces exact zeros and stops on a duality gap:
+
+* V-step (and Eq. 3): exact block coordinate descent with Anderson extrapolation when
+  λ2 = 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A when λ2 > 0
+  (:mod:`.fast_vstep`, which says why);
+* U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`).
+
+Everything works on G = XᵀX, XᵀZ, XᵀY, ‖Z‖², ‖Y‖² (:mod:`convexterrain.tral.datafit`):
+after one pass over the data (or the chunked accumulation of
+:mod:`convexterrain.tral.chunked`) nothing costs more with n. G is factorised once per fit.
+
+Stopping. The outer loop ends when (V, U) is a certified partial optimum: the V-step gap
+at (V, U) and the U-step gap at U are both ≤ ``tol · max(1, |F|)``. Each inner step is
+solved to that tolerance too. The result's ``certificate`` holds both gaps; the
+verification suite's ``certify_*`` functions check them independently in the tests.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ..errors import SolverError
+from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.problem import TRALProblem
-from .result import SolverResult
+from ..tral.stats import LeastSquaresData
+from .fast_gap import Gap, u_step_gap, v_step_gap
+from .fast_ustep import solve_u_step
+from .fast_vstep import StepResult, VStepState, solve_v_step
+from .init import resolve_start
+from .result import SolverResult, check_options
+
+DEFAULT_TOL = 1e-6
 
 
-def solve(problem: TRALProblem, **options: object) -> SolverResult:
-    raise NotImplementedError(
-        "the 'fast' (first-order) TRAL solver is not implemented yet; use solver='mm' "
-        "(corrected majorise-minimise) or 'alternating' (exact conic block steps)"
+def representation_step(
+    data: LeastSquaresData, sizes: tuple[int, ...], lam1: float, *, rtol: float = DEFAULT_TOL,
+    V0: np.ndarray | None = None, max_iter: int = 10_000, state: VStepState | None = None,
+) -> StepResult:
+    """Eq. (3) (Eq. 1 when λ1 = 0) to a relative duality gap ≤ ``rtol``."""
+    df = VStepDatafit.from_data(data, None)
+    state = VStepState.build(df.G, sizes) if state is None else state
+    V0 = np.zeros((data.d, data.c)) if V0 is None else V0
+    return solve_v_step(df, state, sizes, lam1, 0.0, None, V0, rtol=rtol, max_iter=max_iter)
+
+
+def v_step(
+    data: LeastSquaresData, sizes: tuple[int, ...], lam1: float, lam2: float, U: np.ndarray, *,
+    rtol: float = DEFAULT_TOL, V0: np.ndarray | None = None, max_iter: int = 10_000,
+    state: VStepState | None = None,
+) -> StepResult:
+    """min_V F(V, U) to a relative duality gap ≤ ``rtol``."""
+    df = VStepDatafit.from_data(data, U)
+    state = VStepState.build(df.G, sizes) if state is None else state
+    V0 = np.zeros((data.d, data.c)) if V0 is None else V0
+    return solve_v_step(df, state, sizes, lam1, lam2, U, V0, rtol=rtol, max_iter=max_iter)
+
+
+def u_step(
+    data: LeastSquaresData, sizes: tuple[int, ...], lam2: float, V: np.ndarray, *,
+    rtol: float = DEFAULT_TOL, U0: np.ndarray | None = None, max_iter: int = 20_000,
+) -> StepResult:
+    """min_U F(V, U) to a relative duality gap ≤ ``rtol``."""
+    U0 = np.zeros((V.shape[1], data.r)) if U0 is None else U0
+    return solve_u_step(UStepDatafit.from_data(data, V), V, sizes, lam2, U0, rtol=rtol, max_iter=max_iter)
+
+
+def solve(
+    problem: TRALProblem,
+    *,
+    V0: np.ndarray | None = None,
+    U0: np.ndarray | None = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = 500,
+    time_limit: float | None = None,
+    inner_max_iter: int = 10_000,
+    keep_iterates: bool = False,
+    callback: Callable | None = None,
+    state: VStepState | None = None,
+) -> SolverResult:
+    """Alternate certified V- and U-steps until (V, U) is a certified partial optimum.
+
+    Parameters
+    ----------
+    problem : TRALProblem
+    V0, U0 : optional start (warm start); default Algorithm 1 steps 1–2 (least squares).
+    tol : relative duality gap of both block steps at which to stop (default 1e-6).
+    max_iter : outer alternations.  time_limit : seconds.
+    inner_max_iter : iteration limit of each block step.
+    state : factorisations of G from an earlier fit on the same data (λ paths reuse it).
+
+    Returns
+    -------
+    SolverResult
+        ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds them.
+    """
+    check_options(tol, max_iter, time_limit)
+    if tol <= 0:
+        raise ValueError("tol must be > 0 for the fast solver: it stops on a relative duality gap")
+    data, sizes, lam1, lam2 = problem.data, problem.modality_sizes, problem.lam1, problem.lam2
+    V, U = resolve_start(problem, V0, U0)
+    state = VStepState.build(data.gram, sizes) if state is None else state
+    history = [problem.objective(V, U)]
+    times: list[float] = []
+    iterates: list[tuple[np.ndarray, np.ndarray]] = []
+    start = time.perf_counter()
+    status, converged = "max_iter", False
+    vgap = ugap = Gap(float("inf"), history[0])
+    n_inner = {"v": 0, "u": 0}
+    for t in range(1, int(max_iter) + 1):
+        t0 = time.perf_counter()
+        F = history[-1]
+        rtol_abs = tol * max(1.0, abs(F))
+        df_v = VStepDatafit.from_data(data, U)
+        vgap = v_step_gap(df_v, state.factor, V, U, sizes, lam1, lam2)
+        if vgap.gap > rtol_abs:
+            # Inexact alternation: far from a partial optimum, solving a block step to the
+            # final tolerance is wasted; each step is solved to a tenth of the gap just
+            # measured, and to tol/2 once that is below tol.
+            inner = max(0.5 * tol, 0.1 * vgap.relative)
+            res_v = solve_v_step(df_v, state, sizes, lam1, lam2, U, V, rtol=inner, max_iter=inner_max_iter)
+            V, n_inner["v"] = res_v.x, n_inner["v"] + res_v.n_iter
+        df_u = UStepDatafit.from_data(data, V)
+        ugap = u_step_gap(df_u, V, U, sizes, lam2)
+        if ugap.gap > rtol_abs:
+            inner = max(0.5 * tol, 0.1 * ugap.relative)
+            res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=inner_max_iter)
+            U, ugap, n_inner["u"] = res_u.x, res_u.gap, n_inner["u"] + res_u.n_iter
+        f = problem.objective(V, U)
+        times.append(time.perf_counter() - t0)
+        history.append(f)
+        if keep_iterates:
+            iterates.append((V.copy(), U.copy()))
+        if callback is not None:
+            callback(t, V, U, f)
+        # Certified partial optimum: V optimal for this U and U optimal for this V.
+        vgap = v_step_gap(VStepDatafit.from_data(data, U), state.factor, V, U, sizes, lam1, lam2)
+        if vgap.gap <= tol * max(1.0, abs(f)) and ugap.gap <= tol * max(1.0, abs(f)):
+            status, converged = "converged", True
+            break
+        if time_limit is not None and time.perf_counter() - start >= time_limit:
+            status = "time_limit"
+            break
+    F = history[-1]
+    certificate = {
+        "kind": "partial optimum (both block steps)",
+        "v_step_gap": vgap.gap,
+        "u_step_gap": ugap.gap,
+        "relative_v_step_gap": vgap.gap / max(1.0, abs(F)),
+        "relative_u_step_gap": ugap.gap / max(1.0, abs(F)),
+        "rtol": tol,
+    }
+    return SolverResult(
+        V=V, U=U, objective=F, history=history, times=times, n_iter=len(times), converged=converged,
+        status=status, solver="fast",
+        guards={"tol": tol, "inner_max_iter": inner_max_iter, "inner_iterations": n_inner,
+                "gram": "eigh (singular)" if state.factor.singular else "cholesky"},
+        iterates=iterates, certificate=certificate,
     )
+
+
+__all__ = ["DEFAULT_TOL", "SolverError", "representation_step", "solve", "u_step", "v_step"]

@@ -28,6 +28,7 @@ class SolverResult:
     solver : the solver's name.
     guards : every numerical guard used (smoothing ε, ridge, inner tolerances, ...).
     iterates : (V, U) after every iteration if ``keep_iterates`` was set, else empty.
+    certificate : the duality gaps a certifying solver (``fast``) stopped on, else empty.
     """
 
     V: np.ndarray
@@ -41,6 +42,7 @@ class SolverResult:
     solver: str
     guards: dict = field(default_factory=dict)
     iterates: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    certificate: dict = field(default_factory=dict)
 
     @property
     def wall_time(self) -> float:

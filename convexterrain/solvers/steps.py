@@ -16,10 +16,15 @@ from ..errors import DataError, SolverError
 from ..tral.conic import representation_problem, u_step_problem, v_step_problem
 from ..tral.objective import check_lambdas, check_vu
 from ..tral.problem import TRALProblem
+from . import fast
 from .conic_solve import check_solver_name, solve_conic
 from .mm import mm_u_update, mm_v_update
 
-_STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm")
+_STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm", "fast")
+# The ``fast`` step solvers stop on a relative duality gap (option ``rtol``); the default
+# here is tighter than the fast solver's own 1e-6 because these functions promise the
+# exact minimiser, and Clarabel's default tolerances are ~1e-8.
+FAST_STEP_RTOL = 1e-10
 
 
 def _problem(X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam1: float, lam2: float) -> TRALProblem:
@@ -86,9 +91,10 @@ def solve_v_step(
     Parameters
     ----------
     X (n, d), Y (n, r) or (n,), Z (n, c) one-hot or (n,) labels, U (c, r).
-    solver : "clarabel" (default), "scs", "osqp" (only when lam1 == lam2 == 0) or "mm"
+    solver : "clarabel" (default), "scs", "osqp" (only when lam1 == lam2 == 0), "mm"
         (the corrected IRLS V-update iterated to a relative change ≤ ``tol``, with
-        smoothing ``eps``).
+        smoothing ``eps``) or "fast" (exact zeros, stops on a relative duality gap
+        ``rtol``, default :data:`FAST_STEP_RTOL`; :mod:`convexterrain.solvers.fast`).
     """
     name = check_solver_name(solver, _STEP_SOLVERS)
     prob = _problem(X, Y, Z, modality_sizes, lam1, lam2)
@@ -96,6 +102,9 @@ def solve_v_step(
     _, U = check_vu(np.zeros((d, c)), U, d, c, r)
     if name == "mm":
         return mm_v_step(prob, U, tol=tol, max_iter=max_iter, eps=eps)
+    if name == "fast":
+        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
+        return fast.v_step(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U, rtol=rtol).x
     step = v_step_problem(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U)
     return solve_conic(step, name, **options)
 
@@ -128,6 +137,9 @@ def solve_u_step(
         return _mm_fixed_point(
             lambda U: mm_u_update(prob, V, U, eps), U0, lambda U: prob.objective(V, U), tol, max_iter
         )
+    if name == "fast":
+        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
+        return fast.u_step(prob.data, prob.modality_sizes, prob.lam2, V, rtol=rtol).x
     step = u_step_problem(prob.data, prob.modality_sizes, prob.lam2, V)
     return solve_conic(step, name, **options)
 
@@ -157,5 +169,8 @@ def representation_learning(
     prob = _problem(X, np.zeros((X.shape[0], 1)), Z, check_modality_sizes(modality_sizes, X.shape[1]), lam1, 0.0)
     if name == "mm":
         return mm_v_step(prob, np.zeros((prob.shape[1], 1)), tol=tol, max_iter=max_iter, eps=eps)
+    if name == "fast":
+        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
+        return fast.representation_step(prob.data, prob.modality_sizes, prob.lam1, rtol=rtol).x
     step = representation_problem(prob.data, prob.modality_sizes, prob.lam1)
     return solve_conic(step, name, **options)

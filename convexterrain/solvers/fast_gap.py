@@ -1,0 +1,213 @@
+"""Fenchel duality gaps the ``fast`` solver stops on, built from model-level pieces only.
+
+V-step (U fixed; Eq. (3) is U = 0). The penalty P = λ1 R + λ2 A_U is a sum of norms of
+linear images of V, so for every dual-feasible
+
+    S = Aₛ + Γ Uᵀ,   ‖Aₛ[g_j, i]‖ ≤ λ1,   ‖Γ_j‖_F ≤ λ2,
+
+P(V') ≥ ⟨S, V'⟩ for all V', and min F_U ≥ inf_V' q(V') + ⟨S, V'⟩ (docs/mathematics.md §7).
+For S in the range of G that infimum is exact and, measured from V, it is
+
+    F_U(V) − inf[q + ⟨S, ·⟩] = ⟨E, G⁻¹ E M⁻¹⟩ + P(V) − ⟨S, V⟩,   E = (∇q(V) + S)/2,
+
+which has no large constant to cancel. A part S_n of S outside the range of G (G
+singular, d > n) is paid for by κ = F_U(V)·max(a/λ1, b/λ2), a and b the largest block
+norms of its R- and A-parts, because λ1 R(V*) + λ2 A(V*) ≤ F_U(V*) ≤ F_U(V) (q ≥ 0).
+The gap is an upper bound on F_U(V) − min F_U and tends to 0 at the optimum when S is
+built from −∇q(V): split it into ΓUᵀ (Γ from the solver's own dual variable, or the
+directions of the non-zero blocks V^jU) and a remainder Aₛ, made feasible by scaling
+(λ2 = 0: S stays in the range of G) or by clipping per block.
+
+U-step (V fixed): the same with q → p(U) = ‖XVU − Y‖², G → H = VᵀGV, S = VᵀΓ.
+
+These are the solver's own stopping tests; the verification suite's ``certify_*``
+functions compute independent certificates that the tests compare against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..tral.datafit import UStepDatafit, VStepDatafit
+from ..tral.groups import group_sq_norms, modality_slices
+from ..tral.norms import ANorm, RNorm, ball_constrained_lstsq
+from ..tral.prox import project_frobenius_balls
+
+# Relative eigenvalue below which a direction of a Gram matrix is treated as its null
+# space. The gap stays sound whatever the cut-off: what is cut goes into κ.
+_RANK_RTOL = 1e-12
+# Relative Cholesky pivot below which the Gram matrix is treated as singular (as in linalg.solve_psd).
+_PIVOT_RTOL = 1e-7
+# Relative block norm at or below which a block of VU counts as zero when a dual point is built.
+ZERO_RTOL = 1e-9
+
+
+class GramFactor:
+    """G⁻¹ (Cholesky) or G⁺ with the projector onto range(G) (eigendecomposition), once."""
+
+    def __init__(self, G: np.ndarray) -> None:
+        self.chol = None
+        self.basis = None
+        try:
+            L, low = scipy.linalg.cho_factor(G, lower=True, check_finite=False)
+            piv = np.abs(np.diag(L))
+            if piv.size and piv.min() > _PIVOT_RTOL * piv.max():
+                self.chol = (L, low)
+                return
+        except np.linalg.LinAlgError:
+            pass
+        w, Q = np.linalg.eigh(0.5 * (G + G.T))
+        keep = w > max(float(w.max(initial=0.0)), 0.0) * _RANK_RTOL
+        self.basis, self.evals = Q[:, keep], w[keep]
+
+    @property
+    def singular(self) -> bool:
+        return self.chol is None
+
+    def solve(self, E: np.ndarray) -> np.ndarray:
+        """G⁻¹E, or G⁺E for E in the range of G."""
+        if self.chol is not None:
+            return scipy.linalg.cho_solve(self.chol, E, check_finite=False)
+        C = self.basis.T @ E
+        return self.basis @ (C / self.evals[:, None])
+
+    def split(self, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(S_r, S_n): the parts of S in the range of G and orthogonal to it."""
+        if self.chol is not None:
+            return S, np.zeros_like(S)
+        S_r = self.basis @ (self.basis.T @ S)
+        return S_r, S - S_r
+
+    def null_part(self, S: np.ndarray) -> np.ndarray:
+        return self.split(S)[1]
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A duality gap: ``gap ≥ objective − min`` of one convex step."""
+
+    gap: float
+    objective: float
+
+    @property
+    def relative(self) -> float:
+        return self.gap / max(1.0, abs(self.objective))
+
+
+def _kappa(F: float, a: float, lam_a: float, b: float, lam_b: float) -> float:
+    def ratio(x: float, lam: float) -> float:
+        if x <= 0:
+            return 0.0
+        return x / lam if lam > 0 else float("inf")
+
+    return F * max(ratio(a, lam_a), ratio(b, lam_b))
+
+
+def zero_block_gammas(N: np.ndarray, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...], lam2: float) -> np.ndarray:
+    """Γ (d × r) in the λ2-balls: the direction of V^jU where it is non-zero, else the
+    ball-constrained least-squares fit of N_j ≈ Γ_j Uᵀ (the best split when λ1 = 0)."""
+    norms = ANorm(sizes).block_norms(V, U)
+    # Blocks at rounding level are treated as zero: V^jU/‖V^jU‖ would be a direction of
+    # noise there. Any Γ in the balls gives a valid bound; this only picks a good one.
+    zero = norms <= ZERO_RTOL * norms.max(initial=0.0)
+    Gam = ANorm(sizes).gammas(V, U) * lam2
+    for j, g in enumerate(modality_slices(sizes)):
+        if zero[j]:
+            gam, _ = ball_constrained_lstsq(-N[g], U, lam2)
+            Gam[g] = lam2 * gam
+    return Gam
+
+
+def v_step_gap(
+    datafit: VStepDatafit,
+    factor: GramFactor,
+    V: np.ndarray,
+    U: np.ndarray | None,
+    sizes: tuple[int, ...],
+    lam1: float,
+    lam2: float,
+    Gam: np.ndarray | None = None,
+    GV: np.ndarray | None = None,
+) -> Gap:
+    """Duality gap of the V-step at V (module docstring); ``U=None`` is Eq. (3).
+
+    ``Gam`` is an optional A-part of the dual from the solver (projected onto the balls);
+    without it, :func:`zero_block_gammas` builds one.
+    """
+    GV = datafit.G @ V if GV is None else GV
+    grad = datafit.gradient(V, GV)
+    N = -grad
+    use_a = U is not None and lam2 > 0
+    pen = lam1 * RNorm(sizes).value(V) + (lam2 * ANorm(sizes).value(V, U) if use_a else 0.0)
+    F = datafit.value(V, GV) + pen
+    if use_a:
+        Gam = zero_block_gammas(N, V, U, sizes, lam2) if Gam is None else project_frobenius_balls(Gam, sizes, lam2)
+        T = Gam @ U.T
+    else:
+        Gam, T = None, np.zeros_like(V)
+    rem = N - T
+    if lam1 > 0:
+        bn = np.sqrt(group_sq_norms(rem, sizes))
+        if not use_a:
+            # Scaling keeps S = sN in the range of G: no κ term even when G is singular.
+            worst = float(bn.max(initial=0.0))
+            A_s = rem * (min(1.0, lam1 / worst) if worst > 0 else 1.0)
+        else:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                scale = np.where(bn > lam1, lam1 / bn, 1.0)
+            A_s = rem * np.repeat(scale, sizes, axis=0)
+    else:
+        A_s = np.zeros_like(V)
+    S = A_s + T
+    S_r, S_n = factor.split(S)
+    kappa = 0.0
+    if np.any(S_n):
+        a = float(np.sqrt(group_sq_norms(factor.null_part(A_s), sizes)).max(initial=0.0)) if lam1 > 0 else 0.0
+        b = float(np.sqrt(group_sq_norms(factor.null_part(Gam), sizes).sum(axis=1)).max(initial=0.0)) if use_a else 0.0
+        kappa = _kappa(F, a, lam1, b, lam2)
+    E = 0.5 * (grad + S_r)
+    excess = float(np.sum(E * np.linalg.solve(datafit.M, factor.solve(E).T).T))
+    gap = excess + pen - float(np.sum(S_r * V)) + kappa
+    return Gap(max(gap, 0.0), F)
+
+
+def u_step_gap(datafit: UStepDatafit, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...], lam2: float,
+               Gam: np.ndarray | None = None) -> Gap:
+    """Duality gap of the U-step at U (module docstring), S = VᵀΓ.
+
+    The part of S outside range(H) is rounding when null(XV) = null(V) (then range(Vᵀ) =
+    range(H)); a larger one (d > n with XVu = 0 but Vu ≠ 0) has no bound here and the gap
+    is reported as infinite rather than guessed.
+    """
+    grad = datafit.gradient(U)
+    pen = lam2 * ANorm(sizes).value(V, U) if lam2 > 0 else 0.0
+    F = datafit.value(U) + pen
+    if lam2 > 0:
+        if Gam is None:
+            N = -grad
+            Gam = ANorm(sizes).gammas(V, U) * lam2
+            norms = ANorm(sizes).block_norms(V, U)
+            zero = norms <= ZERO_RTOL * norms.max(initial=0.0)
+            if zero.any():
+                slices = modality_slices(sizes)
+                rows = np.concatenate([np.arange(g.start, g.stop) for j, g in enumerate(slices) if zero[j]])
+                rem = N - V.T @ Gam
+                Gam[rows] = np.linalg.lstsq(V[rows].T, rem, rcond=None)[0]
+        Gam = project_frobenius_balls(Gam, sizes, lam2)
+        S = V.T @ Gam
+    else:
+        S = np.zeros_like(U)
+    w, Q = np.linalg.eigh(0.5 * (datafit.H + datafit.H.T))
+    keep = w > max(float(w.max(initial=0.0)), 0.0) * _RANK_RTOL
+    Qk, wk = Q[:, keep], w[keep]
+    S_r = Qk @ (Qk.T @ S)
+    if np.linalg.norm(S - S_r) > 1e-9 * max(np.linalg.norm(S), 1e-300):
+        return Gap(float("inf"), F)
+    E = 0.5 * (grad + S_r)
+    C = Qk.T @ E
+    excess = float(np.sum(C * C / wk[:, None]))
+    gap = excess + pen - float(np.sum(S_r * U))
+    return Gap(max(gap, 0.0), F)

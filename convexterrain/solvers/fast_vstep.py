@@ -1,0 +1,324 @@
+"""The V-step min_V q(V) + λ1 R(V) + λ2 A(V, U) of the ``fast`` solver (Eq. (3) is U = 0).
+
+Two methods, chosen by which penalty is present, both on the sufficient statistics
+(:class:`~convexterrain.tral.datafit.VStepDatafit`) and both stopping on the duality gap
+of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
+
+* λ2 = 0 (Eq. 3, and the V-step of the λ2 = 0 variant). R separates over the
+  (modality, class) blocks, so block coordinate descent (BCD) converges to the minimum
+  (Tseng 2001). Each block is minimised *exactly*, not by one gradient step: in the
+  eigenbasis of G_jj (computed once per modality) the block problem
+  ``M_ii xᵀG_jj x − 2bᵀx + λ1‖x‖`` is a scalar secular equation
+  (:func:`~convexterrain.tral.prox.block_minimize`), so the badly conditioned image
+  blocks (HOG, LBP) cost no more than well conditioned ones, and zero blocks are exact.
+  When M = I (Eq. 3) the c columns are independent and are updated together. Every few
+  epochs the last iterates are Anderson-extrapolated (kept only when F decreases), as
+  skglm does for its working-set BCD.
+* λ2 > 0. The A-norm couples the c columns of a modality block and its prox in V-space
+  has no closed form for general U, so BCD over (j, i) blocks would not be valid.
+  Accelerated proximal gradient (FISTA with function-value restart) on the whole V is
+  used, with the exact prox of the penalty: for λ1 = 0 it is closed form after rotating
+  by the SVD of U (:func:`~convexterrain.tral.prox.prox_a_rotated`); for λ1, λ2 > 0 it is
+  prox_{λ1R}(Y − Γ*Uᵀ) with Γ* from the dual of the prox
+  (:func:`~convexterrain.tral.prox.prox_r_plus_a`), whose Γ is also the A-part of the
+  dual point the gap is computed from. R-blocks are exactly zero through the
+  soft-threshold, A-blocks through the rotated threshold.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import SolverError
+from ..tral.datafit import VStepDatafit
+from ..tral.groups import modality_slices
+from ..tral.norms import ANorm, RNorm
+from ..tral.prox import block_minimize, prox_a_rotated, prox_r_plus_a
+from .fast_gap import Gap, GramFactor, v_step_gap
+
+ANDERSON_K = 5
+GAP_EVERY = 5
+
+
+@dataclass
+class VStepState:
+    """What is reused between V-steps on the same data: factorisations and the dual Γ."""
+
+    factor: GramFactor
+    block_eigs: list[tuple[np.ndarray, np.ndarray]]
+    Gam: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def build(cls, G: np.ndarray, sizes: tuple[int, ...]) -> VStepState:
+        eigs = []
+        for g in modality_slices(sizes):
+            w, Q = np.linalg.eigh(G[g, g])
+            eigs.append((np.maximum(w, 0.0), Q))
+        return cls(GramFactor(G), eigs)
+
+
+@dataclass
+class StepResult:
+    """A solved convex step: the point, the gap it stopped on, iterations, wall time."""
+
+    x: np.ndarray
+    gap: Gap
+    n_iter: int
+    seconds: float
+    method: str
+
+
+def _penalty(V: np.ndarray, U: np.ndarray | None, sizes: tuple[int, ...], lam1: float, lam2: float) -> float:
+    p = lam1 * RNorm(sizes).value(V) if lam1 > 0 else 0.0
+    if U is not None and lam2 > 0:
+        p += lam2 * ANorm(sizes).value(V, U)
+    return p
+
+
+def solve_v_step(
+    df: VStepDatafit,
+    state: VStepState,
+    sizes: tuple[int, ...],
+    lam1: float,
+    lam2: float,
+    U: np.ndarray | None,
+    V0: np.ndarray,
+    *,
+    rtol: float = 1e-6,
+    max_iter: int = 10_000,
+    time_limit: float | None = None,
+) -> StepResult:
+    """Minimise the V-step to a relative duality gap ≤ ``rtol`` (module docstring).
+
+    Raises
+    ------
+    SolverError
+        When ``max_iter`` epochs or ``time_limit`` pass before the gap is reached.
+    """
+    t0 = time.perf_counter()
+    if lam1 == 0 and (U is None or lam2 == 0):
+        # No penalty: the minimiser of the quadratic is G⁺ B M⁻¹ (minimum norm), exactly.
+        V = np.linalg.solve(df.M, state.factor.solve(df.B).T).T
+        return StepResult(V, v_step_gap(df, state.factor, V, U, sizes, lam1, lam2), 1, time.perf_counter() - t0,
+                          "normal-equations")
+    if U is None or lam2 == 0:
+        run, method = _bcd, "bcd"
+    else:
+        run, method = _fista, "fista"
+    V, gap, n_iter = run(df, state, sizes, lam1, lam2, U, V0.copy(), rtol, max_iter, time_limit, t0)
+    if gap.relative > rtol:
+        raise SolverError(
+            f"fast V-step ({method}) stopped after {n_iter} iterations at relative gap {gap.relative:.3g} > {rtol:g}",
+            solver="fast", status="time_limit" if time_limit and time.perf_counter() - t0 >= time_limit else "max_iter",
+        )
+    return StepResult(V, gap, n_iter, time.perf_counter() - t0, method)
+
+
+def _anderson(history: list[np.ndarray]) -> np.ndarray | None:
+    """Anderson extrapolation of the last iterates: Σ c_k V_k with Σ c_k = 1 minimising
+    ‖Σ c_k (V_k − V_{k−1})‖ (Anderson 1965; the regularised-free form skglm uses)."""
+    D = np.stack([(b - a).ravel() for a, b in zip(history[:-1], history[1:])], axis=1)
+    C = D.T @ D
+    try:
+        z = np.linalg.solve(C + 1e-12 * np.trace(C) * np.eye(C.shape[0]), np.ones(C.shape[0]))
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(z)) or z.sum() == 0:
+        return None
+    c = z / z.sum()
+    return sum(ck * Vk for ck, Vk in zip(c, history[1:]))
+
+
+def _bcd(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
+    G, M, B = df.G, df.M, df.B
+    slices = modality_slices(sizes)
+    diag_m = np.allclose(M, np.diag(np.diag(M)))
+    mdiag = np.diag(M).copy()
+    GV = G @ V
+    hist = [V.copy()]
+    F = df.value(V, GV) + _penalty(V, U, sizes, lam1, lam2)
+    gap = Gap(float("inf"), F)
+    last_support = None
+    for epoch in range(1, max_iter + 1):
+        for j, g in enumerate(slices):
+            w, Q = state.block_eigs[j]
+            Vj = V[g]
+            Hj = G[g, g]
+            if diag_m:
+                b = B[g] - GV[g] * mdiag + (Hj @ Vj) * mdiag
+                x = Q @ block_minimize(w, Q.T @ b, mdiag, lam1)
+                delta = x - Vj
+                if np.any(delta):
+                    V[g] = x
+                    GV += G[:, g] @ delta
+            else:
+                for i in range(V.shape[1]):
+                    b = B[g, i] - GV[g] @ M[:, i] + mdiag[i] * (Hj @ V[g, i])
+                    x = Q @ block_minimize(w, (Q.T @ b)[:, None], mdiag[i : i + 1], lam1)[:, 0]
+                    delta = x - V[g, i]
+                    if np.any(delta):
+                        V[g, i] = x
+                        GV[:, i] += G[:, g] @ delta
+        hist.append(V.copy())
+        if len(hist) > ANDERSON_K + 1:
+            hist.pop(0)
+        if len(hist) == ANDERSON_K + 1 and epoch % ANDERSON_K == 0:
+            V_acc = _anderson(hist)
+            if V_acc is not None:
+                GV_acc = G @ V_acc
+                F_acc = df.value(V_acc, GV_acc) + _penalty(V_acc, U, sizes, lam1, lam2)
+                if F_acc < df.value(V, GV) + _penalty(V, U, sizes, lam1, lam2):
+                    V, GV = V_acc, GV_acc
+                    hist = [V.copy()]
+        if epoch % GAP_EVERY == 0 or epoch == max_iter:
+            GV = G @ V  # drop the drift of the incremental updates before certifying
+            gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2, GV=GV)
+            if gap.relative <= rtol:
+                return V, gap, epoch
+            support = V != 0
+            stable = last_support is not None and np.array_equal(support, last_support)
+            last_support = support
+            if diag_m and stable:
+                V_pol = _newton_polish(df, V, sizes, lam1)
+                if V_pol is not None:
+                    GV_pol = G @ V_pol
+                    gap_pol = v_step_gap(df, state.factor, V_pol, U, sizes, lam1, lam2, GV=GV_pol)
+                    if gap_pol.gap < gap.gap:
+                        V, GV, gap, hist = V_pol, GV_pol, gap_pol, [V_pol.copy()]
+                        if gap.relative <= rtol:
+                            return V, gap, epoch
+        if time_limit is not None and time.perf_counter() - t0 >= time_limit:
+            break
+    gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
+    return V, gap, epoch
+
+
+def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1: float,
+                   max_newton: int = 30) -> np.ndarray | None:
+    """Newton's method on the support of V, column by column (M diagonal), or None.
+
+    On the set where the non-zero blocks of a column stay non-zero, Eq. (3)'s column
+    objective ``a vᵀGv − 2bᵀv + λ1 Σ_g ‖v_g‖`` is smooth, with Hessian
+    ``2aG_SS + λ1 blockdiag((I − ûûᵀ)/‖v_g‖)``. Once BCD has found the support, a few damped
+    Newton steps reach the minimum on it to rounding, instead of the hundreds of epochs
+    BCD needs on correlated modalities. Zero blocks stay exactly zero; whether the
+    support was right is decided by the duality gap afterwards, not assumed.
+    """
+    G, B = df.G, df.B
+    slices = modality_slices(sizes)
+    out = V.copy()
+    for i in range(V.shape[1]):
+        a = df.M[i, i]
+        blocks = [g for g in slices if np.any(V[g, i])]
+        if not blocks:
+            continue
+        idx = np.concatenate([np.arange(g.start, g.stop) for g in blocks])
+        starts = np.cumsum([0] + [g.stop - g.start for g in blocks])
+        local = [slice(int(p), int(q)) for p, q in zip(starts[:-1], starts[1:])]
+        H0, b, v = 2.0 * a * G[np.ix_(idx, idx)], 2.0 * B[idx, i], V[idx, i].copy()
+
+        def f(v: np.ndarray, H0=H0, b=b, local=local) -> float:
+            return 0.5 * float(v @ (H0 @ v)) - float(b @ v) + lam1 * sum(float(np.linalg.norm(v[g])) for g in local)
+
+        fv = f(v)
+        for _ in range(max_newton):
+            H = H0.copy()
+            grad = H0 @ v - b
+            for g in local:
+                nv = float(np.linalg.norm(v[g]))
+                if nv == 0.0:
+                    return None
+                u = v[g] / nv
+                grad[g] += lam1 * u
+                H[g, g] += (lam1 / nv) * (np.eye(u.size) - np.outer(u, u))
+            try:  # H is positive definite on a support where G_SS is
+                step = scipy.linalg.cho_solve(scipy.linalg.cho_factor(H, check_finite=False), grad, check_finite=False)
+            except np.linalg.LinAlgError:
+                return None
+            tstep, improved = 1.0, False
+            for _ in range(30):  # backtracking (Armijo) on the exact column objective
+                v_new = v - tstep * step
+                f_new = f(v_new)
+                if f_new <= fv - 1e-4 * tstep * float(grad @ step):
+                    improved = True
+                    break
+                tstep *= 0.5
+            if not improved:
+                break
+            # Stop once the Newton decrement is at rounding level: quadratic convergence
+            # makes this a handful of steps from where BCD hands over.
+            done = float(grad @ step) <= 1e-15 * max(1.0, abs(fv))
+            v, fv = v_new, f_new
+            if done:
+                break
+        if not np.all(np.isfinite(v)):
+            return None
+        out[:, i] = 0.0
+        out[idx, i] = v
+    return out
+
+
+def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
+    G, M, B = df.G, df.M, df.B
+    L = df.lipschitz
+    if L <= 0:
+        L = 1.0
+    P, s, _ = np.linalg.svd(U, full_matrices=True)
+    s_pad = np.zeros(U.shape[0])
+    s_pad[: s.size] = s
+    slices = modality_slices(sizes)
+    Gam = state.Gam
+
+    def prox(Z: np.ndarray) -> np.ndarray:
+        nonlocal Gam
+        if lam1 == 0:
+            Zt = Z @ P
+            Xt = np.empty_like(Zt)
+            for g in slices:
+                Xt[g] = prox_a_rotated(Zt[g], s_pad, lam2 / L)
+            X = Xt @ P.T
+            # Where the threshold zeroed V^jU, round the rotated part away exactly.
+            return X
+        X, Gam_p = prox_r_plus_a(Z, U, sizes, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
+        Gam = L * Gam_p
+        return X
+
+    def value(X, GX):
+        return df.value(X, GX) + _penalty(X, U, sizes, lam1, lam2)
+
+    X, GX = V, G @ V
+    F = value(X, GX)
+    X_prev, GX_prev, t = X, GX, 1.0
+    gap = Gap(float("inf"), F)
+    for it in range(1, max_iter + 1):
+        mom = (t - 1.0) / (0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t)))
+        Y = X + mom * (X - X_prev)
+        GY = GX + mom * (GX - GX_prev)
+        X_new = prox(Y - (2.0 / L) * (GY @ M - B))
+        GX_new = G @ X_new
+        F_new = value(X_new, GX_new)
+        if F_new > F and mom > 0:
+            # Function-value restart (O'Donoghue & Candès 2015): drop the momentum and take
+            # a plain proximal-gradient step, which cannot increase F.
+            t = 1.0
+            X_new = prox(X - (2.0 / L) * (GX @ M - B))
+            GX_new = G @ X_new
+            F_new = value(X_new, GX_new)
+        else:
+            t = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        X_prev, GX_prev, X, GX, F = X, GX, X_new, GX_new, F_new
+        if it % GAP_EVERY == 0 or it == max_iter:
+            gap = v_step_gap(df, state.factor, X, U, sizes, lam1, lam2, Gam=Gam, GV=GX)
+            if gap.relative <= rtol:
+                break
+        if time_limit is not None and time.perf_counter() - t0 >= time_limit:
+            break
+    state.Gam = Gam
+    if not np.isfinite(gap.gap) or gap.relative > rtol:
+        gap = v_step_gap(df, state.factor, X, U, sizes, lam1, lam2, Gam=Gam)
+    return X, gap, it
