@@ -14,6 +14,7 @@ from .errors import DataError, SolverError
 from .estimators import TRAL, VARIANTS, modality_importance
 from .solvers import SolverResult, representation_learning, solve_u_step, solve_v_step
 from .tral import TRALProblem, tral_objective, tral_objective_terms
+from .tral.thresholds import lambda_max, modality_thresholds
 
 __version__ = "0.1.0"
 
@@ -26,8 +27,10 @@ __all__ = [
     "TRALProblem",
     "TerrainDataset",
     "__version__",
+    "lambda_max",
     "load_dataset",
     "modality_importance",
+    "modality_thresholds",
     "representation_learning",
     "solve_u_step",
     "solve_v_step",

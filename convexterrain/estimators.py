@@ -22,7 +22,9 @@ import numpy as np
 from ._validation import as_float_matrix, check_modality_sizes, check_rows, labels_to_one_hot
 from .errors import DataError
 from .solvers import SOLVERS, SolverResult, solve
+from .solvers.fast_vstep import VStepState
 from .tral.groups import group_sq_norms
+from .tral.objective import check_lambdas
 from .tral.problem import TRALProblem
 
 #: The four variants of Sec. V-B, by name: (λ1, λ2). The paper's prose swaps which λ
@@ -135,6 +137,19 @@ class TRAL:
         terrain : (n,) integer labels or (n, c) one-hot.
         modality_sizes : d_1..d_m, summing to d.
         """
+        problem = self._prepare(X, Y, terrain, modality_sizes)
+        res: SolverResult = solve(
+            problem,
+            self.solver,
+            tol=self.tol,
+            max_iter=self.max_iter,
+            time_limit=self.time_limit,
+            **(self.solver_options or {}),
+        )
+        return self._set_fitted(res, problem.modality_sizes)
+
+    def _prepare(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int]) -> TRALProblem:
+        """Validate, set classes_ and the means, and pose Eq. (4) at (lam1, lam2)."""
         if self.solver not in SOLVERS:
             raise ValueError(f"unknown solver {self.solver!r}; choose one of {', '.join(SOLVERS)}")
         X = as_float_matrix(X, "X")
@@ -159,25 +174,49 @@ class TRAL:
             self.x_mean_, self.y_mean_, self.z_mean_ = X.mean(axis=0), Y.mean(axis=0), Z.mean(axis=0)
         else:
             self.x_mean_, self.y_mean_, self.z_mean_ = np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])
-        problem = TRALProblem.from_arrays(
-            X - self.x_mean_, Y - self.y_mean_, Z - self.z_mean_, sizes, self.lam1, self.lam2
-        )
-        res: SolverResult = solve(
-            problem,
-            self.solver,
-            tol=self.tol,
-            max_iter=self.max_iter,
-            time_limit=self.time_limit,
-            **(self.solver_options or {}),
-        )
+        self.n_features_in_ = d
+        Xc, Yc, Zc = X - self.x_mean_, Y - self.y_mean_, Z - self.z_mean_
+        return TRALProblem.from_arrays(Xc, Yc, Zc, sizes, self.lam1, self.lam2)
+
+    def _set_fitted(self, res: SolverResult, sizes: tuple[int, ...]) -> TRAL:
         self.result_ = res
         self.V_, self.U_ = res.V, res.U
         self.objective_, self.history_ = res.objective, list(res.history)
         self.n_iter_, self.converged_ = res.n_iter, res.converged
         self.modality_sizes_ = sizes
-        self.n_features_in_ = d
         self.modality_importance_ = modality_importance(res.V, res.U, sizes)
         return self
+
+    def path(
+        self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int], lams: Sequence[tuple[float, float]]
+    ) -> list[SolverResult]:
+        """Fit Eq. (4) at every (λ1, λ2) of ``lams`` in the given order, each warm-started
+        at the previous solution, on data compressed once.
+
+        With ``solver="fast"`` the factorisation of G is computed once for the whole path
+        and every result carries its duality-gap ``certificate``. Order the grid from large
+        to small λ (the usual path direction: solutions grow from zero). The estimator ends
+        fitted at the last point; every point's full result is returned.
+        """
+        pairs = [(float(a), float(b)) for a, b in lams]
+        if not pairs:
+            raise DataError("lams is empty: give at least one (lam1, lam2) pair")
+        base = self._prepare(X, Y, terrain, modality_sizes)
+        options = dict(self.solver_options or {})
+        if self.solver == "fast" and "state" not in options:
+            options["state"] = VStepState.build(base.data.gram, base.modality_sizes)
+        results: list[SolverResult] = []
+        for lam1, lam2 in pairs:
+            check_lambdas(lam1, lam2)
+            problem = TRALProblem(base.data, base.modality_sizes, lam1, lam2)
+            warm = {"V0": results[-1].V, "U0": results[-1].U} if results else {}
+            results.append(
+                solve(problem, self.solver, tol=self.tol, max_iter=self.max_iter, time_limit=self.time_limit,
+                      **warm, **options)
+            )
+        self.lam1, self.lam2 = pairs[-1]
+        self._set_fitted(results[-1], base.modality_sizes)
+        return results
 
     # ----------------------------------------------------------------- predict
     def _check_fitted_x(self, X: object) -> np.ndarray:

@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import SolverError
+from ..errors import DataError
 from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
@@ -102,7 +102,7 @@ def solve(
     """
     check_options(tol, max_iter, time_limit)
     if tol <= 0:
-        raise ValueError("tol must be > 0 for the fast solver: it stops on a relative duality gap")
+        raise DataError(f"tol must be > 0 for the fast solver (it stops on a relative duality gap), got {tol!r}")
     data, sizes, lam1, lam2 = problem.data, problem.modality_sizes, problem.lam1, problem.lam2
     V, U = resolve_start(problem, V0, U0)
     state = VStepState.build(data.gram, sizes) if state is None else state
@@ -165,4 +165,7 @@ def solve(
     )
 
 
-__all__ = ["DEFAULT_TOL", "SolverError", "representation_step", "solve", "u_step", "v_step"]
+__all__ = [
+    "DEFAULT_TOL", "UStepDatafit", "VStepDatafit", "VStepState", "representation_step", "solve", "u_step",
+    "u_step_gap", "v_step", "v_step_gap",
+]

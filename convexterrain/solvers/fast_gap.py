@@ -33,8 +33,8 @@ import scipy.linalg
 
 from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.groups import group_sq_norms, modality_slices
-from ..tral.norms import ANorm, RNorm, ball_constrained_lstsq
-from ..tral.prox import project_frobenius_balls
+from ..tral.norms import ANorm, RNorm
+from ..tral.prox import project_frobenius_balls, secular_root
 
 # Relative eigenvalue below which a direction of a Gram matrix is treated as its null
 # space. The gap stays sound whatever the cut-off: what is cut goes into κ.
@@ -106,19 +106,47 @@ def _kappa(F: float, a: float, lam_a: float, b: float, lam_b: float) -> float:
     return F * max(ratio(a, lam_a), ratio(b, lam_b))
 
 
+def _rounding_zero(norms: np.ndarray, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...]) -> np.ndarray:
+    """Blocks with ‖V^jU‖ ≤ ZERO_RTOL · ‖V^j‖ ‖U‖₂: zero up to the rounding of the product."""
+    vj = np.sqrt(group_sq_norms(V, sizes).sum(axis=1))
+    return norms <= ZERO_RTOL * vj * float(np.linalg.norm(U, 2))
+
+
 def zero_block_gammas(N: np.ndarray, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...], lam2: float) -> np.ndarray:
     """Γ (d × r) in the λ2-balls: the direction of V^jU where it is non-zero, else the
     ball-constrained least-squares fit of N_j ≈ Γ_j Uᵀ (the best split when λ1 = 0)."""
     norms = ANorm(sizes).block_norms(V, U)
     # Blocks at rounding level are treated as zero: V^jU/‖V^jU‖ would be a direction of
     # noise there. Any Γ in the balls gives a valid bound; this only picks a good one.
-    zero = norms <= ZERO_RTOL * norms.max(initial=0.0)
+    zero = _rounding_zero(norms, V, U, sizes)
     Gam = ANorm(sizes).gammas(V, U) * lam2
     for j, g in enumerate(modality_slices(sizes)):
         if zero[j]:
-            gam, _ = ball_constrained_lstsq(-N[g], U, lam2)
-            Gam[g] = lam2 * gam
+            Gam[g] = fit_gamma(N[g], U, lam2)
     return Gam
+
+
+def fit_gamma(Nj: np.ndarray, U: np.ndarray, radius: float) -> np.ndarray:
+    """argmin ‖N_j − ΓUᵀ‖_F over ‖Γ‖_F ≤ radius, exactly.
+
+    With the thin SVD U = P S Qᵀ and a_l = N_j p_l, the minimiser is Γ = Σ_l γ_l q_lᵀ,
+    γ_l = s_l a_l/(s_l² + μ), with μ = 0 when that is inside the ball and otherwise the
+    root of the secular equation ‖γ(μ)‖ = radius (:func:`~convexterrain.tral.prox.secular_root`).
+    """
+    P, s, Qt = np.linalg.svd(U, full_matrices=False)
+    keep = s > s.max(initial=0.0) * 1e-14
+    P, s, Qt = P[:, keep], s[keep], Qt[keep]
+    if s.size == 0 or radius <= 0:
+        return np.zeros((Nj.shape[0], U.shape[1]))
+    A = Nj @ P  # columns a_l
+    gam = A / s
+    if np.sqrt(np.sum(gam * gam)) > radius:
+        e = np.broadcast_to(s**2, A.shape).reshape(-1, 1)
+        beta = (A * s).reshape(-1, 1)
+        mu = float(secular_root(e, beta, np.zeros(1), np.array([1.0 / radius]))[0])
+        gam = A * s / (s**2 + mu)
+        gam *= min(1.0, radius / max(float(np.sqrt(np.sum(gam * gam))), 1e-300))  # rounding: stay inside
+    return gam @ Qt
 
 
 def v_step_gap(
@@ -165,9 +193,14 @@ def v_step_gap(
     S_r, S_n = factor.split(S)
     kappa = 0.0
     if np.any(S_n):
-        a = float(np.sqrt(group_sq_norms(factor.null_part(A_s), sizes)).max(initial=0.0)) if lam1 > 0 else 0.0
-        b = float(np.sqrt(group_sq_norms(factor.null_part(Gam), sizes).sum(axis=1)).max(initial=0.0)) if use_a else 0.0
-        kappa = _kappa(F, a, lam1, b, lam2)
+        if lam1 > 0:
+            # S_n itself, read as an R-type dual element: ⟨S_n, V*⟩ ≥ −max_b ‖S_n[b]‖ · R(V*).
+            # It vanishes at the optimum (S → −∇q ∈ range G), unlike its R- and A-parts.
+            kappa = _kappa(F, float(np.sqrt(group_sq_norms(S_n, sizes)).max(initial=0.0)), lam1, 0.0, lam2)
+        else:
+            # S_n = (Π⊥Γ)Uᵀ: ⟨S_n, V*⟩ ≥ −max_j ‖(Π⊥Γ)_j‖ · A(V*).
+            b = float(np.sqrt(group_sq_norms(factor.null_part(Gam), sizes).sum(axis=1)).max(initial=0.0))
+            kappa = _kappa(F, 0.0, lam1, b, lam2)
     E = 0.5 * (grad + S_r)
     excess = float(np.sum(E * np.linalg.solve(datafit.M, factor.solve(E).T).T))
     gap = excess + pen - float(np.sum(S_r * V)) + kappa
@@ -190,7 +223,7 @@ def u_step_gap(datafit: UStepDatafit, V: np.ndarray, U: np.ndarray, sizes: tuple
             N = -grad
             Gam = ANorm(sizes).gammas(V, U) * lam2
             norms = ANorm(sizes).block_norms(V, U)
-            zero = norms <= ZERO_RTOL * norms.max(initial=0.0)
+            zero = _rounding_zero(norms, V, U, sizes)
             if zero.any():
                 slices = modality_slices(sizes)
                 rows = np.concatenate([np.arange(g.start, g.stop) for j, g in enumerate(slices) if zero[j]])

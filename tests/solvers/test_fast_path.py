@@ -1,0 +1,106 @@
+"""λ paths, the exact all-zero thresholds of Eq. (3), and the chunked sufficient statistics."""
+
+import numpy as np
+import pytest
+
+import convexterrain as ct
+from convexterrain.data.synthetic import make_tral_instance
+from convexterrain.solvers import fast, solve
+from convexterrain.tral import TRALProblem
+from convexterrain.tral.chunked import SufficientStatistics
+from convexterrain.tral.stats import LeastSquaresData
+
+
+@pytest.fixture
+def inst():
+    ds = make_tral_instance(n=150, modality_sizes=(4, 3, 5, 2), n_classes=3, n_informative=2, seed=4)
+    return ds.X, ds.Y, ds.Z, ds.modality_sizes
+
+
+def test_lambda_max_is_the_exact_all_zero_threshold(inst):
+    X, _, Z, sizes = inst
+    lmax = ct.lambda_max(X, Z, sizes)
+    data = LeastSquaresData.compressed(X, np.zeros((X.shape[0], 1)), Z)
+    above = fast.representation_step(data, sizes, lmax * (1 + 1e-9), rtol=1e-12).x
+    below = fast.representation_step(data, sizes, lmax * (1 - 1e-6), rtol=1e-12).x
+    assert not np.any(above)
+    nz = TRALProblem.from_arrays(X, X[:, :1], Z, sizes, 1.0, 0.0).r_norm.block_norms(below) > 0
+    # Just below λ_max exactly the block attaining the maximum leaves zero.
+    thresholds = ct.modality_thresholds(X, Z, sizes)
+    assert nz.sum() == 1 and np.argmax(nz.any(axis=1)) == int(np.argmax(thresholds))
+
+
+def test_modality_threshold_with_the_others_zero(inst):
+    X, _, Z, sizes = inst
+    lam_j = ct.modality_thresholds(X, Z, sizes)
+    for j, g in enumerate(ct.tral.modality_slices(sizes)):
+        Xj = X[:, g]
+        data = LeastSquaresData.compressed(Xj, np.zeros((X.shape[0], 1)), Z)
+        assert not np.any(fast.representation_step(data, (Xj.shape[1],), lam_j[j] * (1 + 1e-9), rtol=1e-12).x)
+        assert np.any(fast.representation_step(data, (Xj.shape[1],), lam_j[j] * (1 - 1e-6), rtol=1e-12).x)
+
+
+def test_path_matches_cold_fits_and_carries_certificates(inst):
+    X, Y, Z, sizes = inst
+    terrain = Z.argmax(axis=1)
+    lmax = ct.lambda_max(X - X.mean(0), Z - Z.mean(0), sizes)
+    lams = [(f * lmax, f * lmax) for f in (1.2, 0.6, 0.3, 0.1)]
+    model = ct.TRAL(solver="fast", tol=1e-9, max_iter=2000)
+    path = model.path(X, Y, terrain, sizes, lams)
+    assert len(path) == len(lams) and all(r.converged for r in path)
+    assert not np.any(path[0].V)  # above the threshold of Eq. (3) and of the A-norm
+    for (lam1, lam2), res in zip(lams, path):
+        assert res.certificate["relative_v_step_gap"] <= 1e-9
+        cold = ct.TRAL(lam1=lam1, lam2=lam2, solver="fast", tol=1e-9, max_iter=2000).fit(X, Y, terrain, sizes)
+        # Biconvex: warm and cold starts may stop at different partial optima; both are
+        # certified, and on this instance they coincide.
+        assert res.objective == pytest.approx(cold.objective_, rel=1e-6)
+    assert model.lam1 == lams[-1][0] and np.array_equal(model.V_, path[-1].V)
+
+
+def test_path_refuses_empty_grid(inst):
+    X, Y, Z, sizes = inst
+    with pytest.raises(ct.DataError):
+        ct.TRAL(solver="fast").path(X, Y, Z.argmax(1), sizes, [])
+
+
+def test_chunked_statistics_give_the_same_fit(inst, tmp_path):
+    X, Y, Z, sizes = inst
+    path = tmp_path / "X.f8"
+    mm = np.memmap(path, dtype=np.float64, mode="w+", shape=X.shape)
+    mm[:] = X
+    mm.flush()
+    Xm = np.memmap(path, dtype=np.float64, mode="r", shape=X.shape)
+    stats = SufficientStatistics.from_arrays(Xm, Y, Z, chunk_rows=37)
+    assert stats.n == X.shape[0]
+    np.testing.assert_allclose(stats.gram, X.T @ X, rtol=1e-12, atol=1e-9)
+    data = stats.least_squares_data()
+    p_stats = TRALProblem(data, sizes, 2.0, 2.0)
+    p_raw = TRALProblem.from_arrays(X, Y, Z, sizes, 2.0, 2.0)
+    V0, U0 = np.ones((X.shape[1], Z.shape[1])), np.ones((Z.shape[1], Y.shape[1]))
+    assert p_stats.objective(V0, U0) == pytest.approx(p_raw.objective(V0, U0), rel=1e-10)
+    r_stats = solve(p_stats, "fast", tol=1e-10, max_iter=2000)
+    r_raw = solve(p_raw, "fast", tol=1e-10, max_iter=2000)
+    assert r_stats.objective == pytest.approx(r_raw.objective, rel=1e-8)
+    np.testing.assert_array_equal(p_stats.r_norm.block_norms(r_stats.V) == 0, p_raw.r_norm.block_norms(r_raw.V) == 0)
+
+
+def test_centred_statistics_and_d_greater_than_n(rng):
+    X = rng.standard_normal((6, 9))
+    Y = rng.standard_normal((6, 2))
+    Z = np.eye(3)[[0, 1, 2, 0, 1, 2]]
+    stats = SufficientStatistics.from_batches([(X[:4], Y[:4], Z[:4]), (X[4:], Y[4:], Z[4:])]).centred()
+    Xc = X - X.mean(0)
+    np.testing.assert_allclose(stats.gram, Xc.T @ Xc, atol=1e-12)
+    data = stats.least_squares_data()  # singular G: the eigen-factor branch
+    V, U = rng.standard_normal((9, 3)), rng.standard_normal((3, 2))
+    ref = ct.tral_objective(V, U, Xc, Y - Y.mean(0), Z - Z.mean(0), (4, 5), 1.0, 1.0)
+    assert TRALProblem(data, (4, 5), 1.0, 1.0).objective(V, U) == pytest.approx(ref, rel=1e-9)
+
+
+def test_chunked_statistics_refuse_bad_batches():
+    with pytest.raises(ct.DataError):
+        SufficientStatistics.from_batches([])
+    stats = SufficientStatistics(3, 2, 1)
+    with pytest.raises(ct.DataError):
+        stats.update(np.ones((4, 2)), np.ones(4), np.ones((4, 2)))
