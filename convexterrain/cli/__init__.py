@@ -20,6 +20,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "simulate",
     "verify",
     "reproduce",
+    "bench",
 )
 
 

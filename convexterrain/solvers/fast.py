@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, SolverError
 from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
@@ -98,7 +98,9 @@ def solve(
     Returns
     -------
     SolverResult
-        ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds them.
+        ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds them. When
+        a block step hits ``inner_max_iter`` the loop stops with status
+        ``"inner_max_iter: ..."`` and the last certified point.
     """
     check_options(tol, max_iter, time_limit)
     if tol <= 0:
@@ -124,13 +126,21 @@ def solve(
             # final tolerance is wasted; each step is solved to a tenth of the gap just
             # measured, and to tol/2 once that is below tol.
             inner = max(0.5 * tol, 0.1 * vgap.relative)
-            res_v = solve_v_step(df_v, state, sizes, lam1, lam2, U, V, rtol=inner, max_iter=inner_max_iter)
+            try:
+                res_v = solve_v_step(df_v, state, sizes, lam1, lam2, U, V, rtol=inner, max_iter=inner_max_iter)
+            except SolverError as exc:
+                status = f"inner_max_iter: {exc}"
+                break
             V, n_inner["v"] = res_v.x, n_inner["v"] + res_v.n_iter
         df_u = UStepDatafit.from_data(data, V)
         ugap = u_step_gap(df_u, V, U, sizes, lam2)
         if ugap.gap > rtol_abs:
             inner = max(0.5 * tol, 0.1 * ugap.relative)
-            res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=inner_max_iter)
+            try:
+                res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=inner_max_iter)
+            except SolverError as exc:
+                status = f"inner_max_iter: {exc}"
+                break
             U, ugap, n_inner["u"] = res_u.x, res_u.gap, n_inner["u"] + res_u.n_iter
         f = problem.objective(V, U)
         times.append(time.perf_counter() - t0)
@@ -147,6 +157,9 @@ def solve(
         if time_limit is not None and time.perf_counter() - start >= time_limit:
             status = "time_limit"
             break
+    if not converged and status.startswith("inner_max_iter"):
+        history.append(problem.objective(V, U))
+        times.append(0.0)
     F = history[-1]
     certificate = {
         "kind": "partial optimum (both block steps)",

@@ -24,7 +24,7 @@ _STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm", "fast")
 # The ``fast`` step solvers stop on a relative duality gap (option ``rtol``); the default
 # here is tighter than the fast solver's own 1e-6 because these functions promise the
 # exact minimiser, and Clarabel's default tolerances are ~1e-8.
-FAST_STEP_RTOL = 1e-10
+FAST_STEP_RTOL = 1e-9
 
 
 def _problem(X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam1: float, lam2: float) -> TRALProblem:

@@ -1,0 +1,364 @@
+"""``convexterrain bench``: the ``fast`` solver against the floor, the other solvers and the peers.
+
+Every figure is the median of ``repeats`` runs in this process, every comparison a ratio
+measured in the same run, and every row checks that its solvers reached the same
+objective (a wrong fast answer is worse than a slow one): ``agrees`` is false when a
+solver's F exceeds the best F of its row by more than ``AGREE_RTOL`` relative.
+BLAS is limited to one thread (threadpoolctl) so that ratios do not depend on how many
+cores other processes leave free. Peak memory is ``tracemalloc``'s peak of one run.
+
+Rows: Eq. (3) (fast, Clarabel on compressed and raw X, SCS, mm, skglm, celer, the
+floor G = XᵀX plus one Cholesky of G); full TRAL at the paper's λ and at a λ that zeros
+about half the modalities; fit time versus n through the chunked statistics; a λ path
+of 20 values against 20 cold fits; prediction throughput and single-frame latency.
+skglm and celer are optional (``pip install convexterrain[bench]``); when absent their
+rows say so.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import platform
+import statistics
+import time
+import tracemalloc
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._io import atomic_write
+from .data.synthetic import make_tral_instance
+from .estimators import TRAL
+from .solvers import fast, representation_learning, solve
+from .tral import TRALProblem
+from .tral.chunked import SufficientStatistics
+from .tral.objective import tral_objective
+from .tral.stats import LeastSquaresData
+from .tral.thresholds import lambda_max, modality_thresholds
+
+AGREE_RTOL = 1e-8
+EQ3_SIZES = (64,) * 6 + (32,) * 4 + (8,) * 2  # the issue's 12 modalities, d = 528
+
+
+@dataclass
+class Row:
+    section: str
+    method: str
+    seconds: float
+    ratio: float
+    ratio_to: str
+    objective: float
+    agrees: bool | None
+    peak_mb: float
+    note: str = ""
+
+
+def _measure(fn: Callable[[], object], repeats: int) -> tuple[float, object, float]:
+    """(median seconds, last result, peak MB of the first run)."""
+    times, out, peak = [], None, 0.0
+    for k in range(repeats):
+        if k == 0:
+            tracemalloc.start()
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+        if k == 0:
+            peak = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
+    return statistics.median(times), out, peak
+
+
+def _finish(section: str, entries: list[tuple[str, float, float, float, str]], ref: str) -> list[Row]:
+    """Ratios to the ``ref`` entry and the agreement check against the row's best F."""
+    ref_t = next(t for name, t, _, _, _ in entries if name == ref)
+    finite = [f for _, _, f, _, _ in entries if np.isfinite(f)]
+    best = min(finite) if finite else float("nan")
+    rows = []
+    for name, t, f, peak, note in entries:
+        agrees = None if not np.isfinite(f) else bool(f - best <= AGREE_RTOL * max(1.0, abs(best)))
+        rows.append(Row(section, name, t, t / ref_t if ref_t > 0 else float("nan"), ref, f, agrees, peak, note))
+    return rows
+
+
+def _eq3_objective(V, X, Z, sizes, lam1) -> float:
+    return tral_objective(V, np.zeros((Z.shape[1], 1)), X, np.zeros((X.shape[0], 1)), Z, sizes, lam1, 0.0)
+
+
+def _peer_group_lasso(kind: str, X, Z, sizes, lam1) -> np.ndarray:
+    """One group lasso per column of Z, α = λ1/(2n) (docs/mathematics.md §2), tolerance tight."""
+    n = X.shape[0]
+    edges = np.cumsum((0,) + tuple(sizes))
+    groups = [list(range(a, b)) for a, b in zip(edges[:-1], edges[1:])]
+    V = np.zeros((X.shape[1], Z.shape[1]))
+    for i in range(Z.shape[1]):
+        if kind == "celer":
+            from celer import GroupLasso
+
+            est = GroupLasso(groups=groups, alpha=lam1 / (2 * n), fit_intercept=False, tol=1e-12, max_iter=1000)
+        else:
+            from skglm import GroupLasso
+
+            est = GroupLasso(groups=groups, alpha=lam1 / (2 * n), fit_intercept=False, tol=1e-12, max_iter=1000)
+        est.fit(X, Z[:, i])
+        V[:, i] = est.coef_
+    return V
+
+
+def _peer_available(name: str) -> bool:
+    try:
+        __import__(name)
+    except ImportError:
+        return False
+    return True
+
+
+def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True) -> list[Row]:
+    ds = make_tral_instance(n=n, modality_sizes=EQ3_SIZES, n_classes=5, n_controls=2, n_informative=6, seed=0)
+    X, Z, sizes = ds.X, ds.Z, ds.modality_sizes
+    lam1 = 0.05 * lambda_max(X, Z, sizes)
+
+    def floor():
+        G = X.T @ X
+        return np.linalg.cholesky(G)
+
+    def fast_fit():
+        data = LeastSquaresData.raw(X, np.zeros((n, 1)), Z)
+        return fast.representation_step(data, sizes, lam1, rtol=1e-9).x
+
+    entries = []
+    t, _, peak = _measure(floor, repeats)
+    entries.append(("floor: G = XᵀX + Cholesky", t, float("nan"), peak, ""))
+    solvers: list[tuple[str, Callable[[], np.ndarray], str]] = [
+        ("fast", fast_fit, "relative gap 1e-9"),
+        ("clarabel (compressed)", lambda: representation_learning(X, Z, sizes, lam1, "clarabel"), ""),
+        ("scs (compressed)", lambda: representation_learning(X, Z, sizes, lam1, "scs"), ""),
+    ]
+    if slow:
+        solvers.append(("mm", lambda: representation_learning(X, Z, sizes, lam1, "mm", tol=1e-12), "tol 1e-12"))
+        solvers.append(("clarabel (raw X)", lambda: _clarabel_raw(X, Z, sizes, lam1), "cvxpy on n × d"))
+    for peer in ("skglm", "celer"):
+        if not peers:
+            entries.append((peer, float("nan"), float("nan"), 0.0, "skipped by --quick"))
+        elif _peer_available(peer):
+            solvers.append((peer, lambda p=peer: _peer_group_lasso(p, X, Z, sizes, lam1), "tol 1e-12, per column"))
+        else:
+            entries.append((peer, float("nan"), float("nan"), 0.0, "not installed (pip install convexterrain[bench])"))
+    for name, fn, note in solvers:
+        t, V, peak = _measure(fn, repeats if name not in ("mm", "clarabel (raw X)") else 1)
+        entries.append((name, t, _eq3_objective(V, X, Z, sizes, lam1), peak, note))
+    ref = "celer" if peers and _peer_available("celer") else "floor: G = XᵀX + Cholesky"
+    return _finish(f"Eq. (3), n = {n}, d = 528, c = 5, λ1 = 5 % of λ_max", entries, ref)
+
+
+def _clarabel_raw(X, Z, sizes, lam1):
+    import cvxpy as cp
+
+    V = cp.Variable((X.shape[1], Z.shape[1]))
+    edges = np.cumsum((0,) + tuple(sizes))
+    pen = sum(cp.norm(V[a:b, i], 2) for a, b in zip(edges[:-1], edges[1:]) for i in range(Z.shape[1]))
+    cp.Problem(cp.Minimize(cp.sum_squares(X @ V - Z) + lam1 * pen)).solve(solver=cp.CLARABEL)
+    return V.value
+
+
+def _tral_instance(n: int, width: int):
+    ds = make_tral_instance(n=n, modality_sizes=(width,) * 10, n_classes=5, n_controls=2, n_informative=4, seed=0)
+    return ds.X, ds.Y, ds.Z, ds.modality_sizes
+
+
+def bench_tral(n: int, width: int, repeats: int, slow: bool) -> list[Row]:
+    X, Y, Z, sizes = _tral_instance(n, width)
+    rows = []
+    half = float(np.median(modality_thresholds(X, Z, sizes)))  # zeros about half the modalities in Eq. (3)
+    for label, lam in (("paper λ = (0.1, 0.1)", 0.1), ("λ zeroing ~half the modalities", half)):
+        def floor():
+            return np.linalg.cholesky(X.T @ X)
+
+        def fast_fit(lam=lam):
+            p = TRALProblem(LeastSquaresData.raw(X, Y, Z), sizes, lam, lam)
+            return solve(p, "fast", tol=1e-6, max_iter=500, time_limit=600)
+
+        entries = []
+        t, _, peak = _measure(floor, repeats)
+        entries.append(("floor: G = XᵀX + Cholesky", t, float("nan"), peak, ""))
+        t, res, peak = _measure(fast_fit, repeats)
+        p = TRALProblem.from_arrays(X, Y, Z, sizes, lam, lam)
+        cert = res.certificate
+        note = (f"{res.status}; gaps V {cert['relative_v_step_gap']:.1e}, U {cert['relative_u_step_gap']:.1e}; "
+                f"zero modalities {int(np.sum(p.a_norm.block_norms(res.V, res.U) == 0))}/{len(sizes)}")
+        entries.append(("fast", t, p.objective(res.V, res.U), peak, note))
+        if slow:
+            t, res_mm, peak = _measure(lambda p=p: solve(p, "mm", tol=1e-10, max_iter=2000, time_limit=300), 1)
+            entries.append(("mm", t, res_mm.objective, peak, f"{res_mm.status} after {res_mm.n_iter} iterations "
+                            "(relative change 1e-10; no certificate)"))
+        rows += _finish(f"full TRAL, {label}, n = {n}, d = {10 * width}", entries, "floor: G = XᵀX + Cholesky")
+    return rows
+
+
+def bench_scaling(ns: list[int], width: int, chunk_rows: int) -> list[Row]:
+    entries = []
+    for n in ns:
+        X, Y, Z, sizes = _tral_instance(n, width)
+
+        def fit(X=X, Y=Y, Z=Z, sizes=sizes, lam=0.1 * n / ns[0]):
+            stats = SufficientStatistics.from_arrays(X, Y, Z, chunk_rows=chunk_rows)
+            return solve(TRALProblem(stats.least_squares_data(), sizes, lam, lam), "fast", tol=1e-6, max_iter=500)
+
+        t, res, peak = _measure(fit, 1)
+        t_pass, _, _ = _measure(lambda X=X, Y=Y, Z=Z: SufficientStatistics.from_arrays(X, Y, Z, chunk_rows), 1)
+        entries.append((f"n = {n}", t, res.objective, peak, f"one pass {t_pass:.3g} s; {res.status}; "
+                        "λ scaled with n (same per-sample penalty)"))
+    rows = _finish(f"fit time versus n (chunked statistics, d = {10 * width}, {chunk_rows} rows per chunk)",
+                   entries, f"n = {ns[0]}")
+    for r in rows:
+        r.agrees = None  # different problems: nothing to agree on
+    return rows
+
+
+def bench_path(n: int, width: int, n_lams: int) -> list[Row]:
+    X, Y, Z, sizes = _tral_instance(n, width)
+    lmax = lambda_max(X, Z, sizes)
+    grid = [(f * lmax, f * lmax) for f in np.geomspace(1.0, 0.01, n_lams)]
+
+    def path():
+        return TRAL(solver="fast", tol=1e-6, fit_intercept=False).path(X, Y, Z.argmax(1), sizes, grid)
+
+    def cold():
+        return [TRAL(lam1=a, lam2=b, solver="fast", tol=1e-6, fit_intercept=False).fit(X, Y, Z.argmax(1), sizes)
+                for a, b in grid]
+
+    t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], solver="fast", tol=1e-6,
+                                        fit_intercept=False).fit(X, Y, Z.argmax(1), sizes), 1)
+    t_path, res_path, peak_p = _measure(path, 1)
+    t_cold, res_cold, peak_c = _measure(cold, 1)
+    worst = max(abs(a.objective - b.objective_) / max(1.0, abs(b.objective_)) for a, b in zip(res_path, res_cold))
+    entries = [
+        ("one cold fit (smallest λ)", t_one, float("nan"), 0.0, ""),
+        (f"path of {n_lams}, warm starts", t_path, float("nan"), peak_p,
+         f"all certified: {all(r.converged for r in res_path)}; largest |F_path − F_cold|/F = {worst:.1e}"),
+        (f"{n_lams} cold fits", t_cold, float("nan"), peak_c, ""),
+    ]
+    return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max to λ_max/100", entries,
+                   "one cold fit (smallest λ)")
+
+
+def bench_predict(width: int, n_frames: int, repeats: int) -> list[Row]:
+    X, Y, Z, sizes = _tral_instance(2000, width)
+    model = TRAL(solver="fast", tol=1e-6).fit(X, Y, Z.argmax(1), sizes)
+    frames = np.random.default_rng(1).standard_normal((n_frames, X.shape[1]))
+    W, b = model.V_ @ model.U_, model.y_mean_ - model.x_mean_ @ model.V_ @ model.U_
+    one = frames[:1]
+    t_batch, _, peak = _measure(lambda: model.predict(frames), repeats)
+    t_raw, _, _ = _measure(lambda: frames @ W + b, repeats)
+    k = 2000
+    t_single = _measure(lambda: [model.predict(one) for _ in range(k)], 3)[0] / k
+    t_single_raw = _measure(lambda: [one @ W + b for _ in range(k)], 3)[0] / k
+    entries = [
+        (f"TRAL.predict, {n_frames} frames", t_batch, float("nan"), peak, f"{n_frames / t_batch:.3g} frames/s"),
+        (f"x @ W + b, {n_frames} frames", t_raw, float("nan"), 0.0, f"{n_frames / t_raw:.3g} frames/s"),
+        ("TRAL.predict, one frame", t_single, float("nan"), 0.0, f"{t_single * 1e6:.3g} µs (validation included)"),
+        ("x @ W + b, one frame", t_single_raw, float("nan"), 0.0, f"{t_single_raw * 1e6:.3g} µs"),
+    ]
+    return _finish(f"prediction, d = {10 * width}, r = 2", entries, f"TRAL.predict, {n_frames} frames")
+
+
+def machine() -> str:
+    try:
+        import os
+
+        cpus = os.cpu_count()
+    except Exception:  # pragma: no cover
+        cpus = None
+    return (f"{platform.processor() or platform.machine()}, {cpus} logical CPUs, {platform.system()} "
+            f"{platform.release()}, Python {platform.python_version()}, numpy {np.__version__}; "
+            "BLAS limited to 1 thread")
+
+
+def run(quick: bool, repeats: int | None = None) -> list[Row]:
+    from threadpoolctl import threadpool_limits
+    from tqdm import tqdm
+
+    reps = repeats or (1 if quick else 3)
+    plan: list[tuple[str, Callable[[], list[Row]]]]
+    if quick:
+        plan = [
+            ("Eq. (3)", lambda: bench_eq3(600, reps, slow=False, peers=False)),
+            ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
+            ("scaling", lambda: bench_scaling([500, 2000], 3, 500)),
+            ("path", lambda: bench_path(300, 3, 4)),
+            ("predict", lambda: bench_predict(3, 20_000, reps)),
+        ]
+    else:
+        plan = [
+            ("Eq. (3)", lambda: bench_eq3(4000, reps, slow=True)),
+            ("full TRAL", lambda: bench_tral(4000, 100, 1, slow=True)),
+            ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536)),
+            ("path", lambda: bench_path(4000, 20, 20)),
+            ("predict", lambda: bench_predict(50, 1_000_000, reps)),
+        ]
+    rows: list[Row] = []
+    with threadpool_limits(limits=1, user_api="blas"):
+        for _, job in tqdm(plan, desc="bench", unit="section"):
+            rows += job()
+    return rows
+
+
+def to_csv(rows: list[Row]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["section", "method", "seconds", "ratio", "ratio_to", "objective", "agrees", "peak_mb", "note"])
+    for r in rows:
+        w.writerow([r.section, r.method, f"{r.seconds:.6g}", f"{r.ratio:.4g}", r.ratio_to, f"{r.objective:.15g}",
+                    r.agrees, f"{r.peak_mb:.1f}", r.note])
+    return buf.getvalue()
+
+
+def to_markdown(rows: list[Row], header: str) -> str:
+    out = [header, ""]
+    section = None
+    for r in rows:
+        if r.section != section:
+            section = r.section
+            out += ["", f"### {section}", "", "| method | time [s] | ratio | to | F | same F | peak MB | note |",
+                    "|---|---|---|---|---|---|---|---|"]
+        t = "—" if not np.isfinite(r.seconds) else f"{r.seconds:.4g}"
+        ratio = "—" if not np.isfinite(r.ratio) else f"{r.ratio:.3g}×"
+        f = "" if not np.isfinite(r.objective) else f"{r.objective:.10g}"
+        agrees = "" if r.agrees is None else ("yes" if r.agrees else "**no**")
+        out.append(f"| {r.method} | {t} | {ratio} | {r.ratio_to} | {f} | {agrees} | {r.peak_mb:.1f} | {r.note} |")
+    return "\n".join(out) + "\n"
+
+
+def manifest(quick: bool) -> dict:
+    """Package versions, parameters, seed and git revision (when available) of a bench run."""
+    import importlib.metadata as md
+    import subprocess
+
+    versions = {}
+    for pkg in ("numpy", "scipy", "cvxpy", "clarabel", "scs", "skglm", "celer", "threadpoolctl"):
+        try:
+            versions[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            versions[pkg] = None
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).parent).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        rev = None
+    return {"quick": quick, "seed": 0, "agree_rtol": AGREE_RTOL, "machine": machine(), "versions": versions,
+            "git_revision": rev, "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+
+def write(rows: list[Row], out_dir: Path, quick: bool) -> tuple[Path, Path]:
+    import json
+
+    atomic_write(out_dir / "bench_manifest.json", lambda fh: json.dump(manifest(quick), fh, indent=2), binary=False)
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    header = (f"# convexterrain bench{' --quick' if quick else ''}\n\nMachine: {machine()}. Run {stamp}. Figures are "
+              "medians of repeated runs in one process; ratios are measured in the same run. The machine may be "
+              "shared: absolute times vary, ratios much less.")
+    csv_path = atomic_write(out_dir / "bench.csv", lambda fh: fh.write(to_csv(rows)), binary=False)
+    md_path = atomic_write(out_dir / "BENCHMARKS.md", lambda fh: fh.write(to_markdown(rows, header)), binary=False)
+    return csv_path, md_path
