@@ -57,17 +57,19 @@ class Row:
 
 
 def _measure(fn: Callable[[], object], repeats: int) -> tuple[float, object, float]:
-    """(median seconds, last result, peak MB of the first run)."""
-    times, out, peak = [], None, 0.0
-    for k in range(repeats):
-        if k == 0:
-            tracemalloc.start()
+    """(median seconds of ``repeats`` timed runs, last result, peak MB of one extra traced run).
+
+    The memory run is separate because tracemalloc slows Python-level loops severalfold.
+    """
+    times, out = [], None
+    for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
-        if k == 0:
-            peak = tracemalloc.get_traced_memory()[1] / 2**20
-            tracemalloc.stop()
+    tracemalloc.start()
+    fn()
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
     return statistics.median(times), out, peak
 
 
@@ -217,20 +219,19 @@ def bench_scaling(ns: list[int], width: int, chunk_rows: int) -> list[Row]:
     return rows
 
 
-def bench_path(n: int, width: int, n_lams: int) -> list[Row]:
+def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
     X, Y, Z, sizes = _tral_instance(n, width)
     lmax = lambda_max(X, Z, sizes)
-    grid = [(f * lmax, f * lmax) for f in np.geomspace(1.0, 0.01, n_lams)]
+    grid = [(f * lmax, f * lmax) for f in np.geomspace(1.0, 0.1, n_lams)]
+    opts = {"solver": "fast", "tol": 1e-6, "fit_intercept": False, "max_iter": 200, "time_limit": time_limit}
 
     def path():
-        return TRAL(solver="fast", tol=1e-6, fit_intercept=False).path(X, Y, Z.argmax(1), sizes, grid)
+        return TRAL(**opts).path(X, Y, Z.argmax(1), sizes, grid)
 
     def cold():
-        return [TRAL(lam1=a, lam2=b, solver="fast", tol=1e-6, fit_intercept=False).fit(X, Y, Z.argmax(1), sizes)
-                for a, b in grid]
+        return [TRAL(lam1=a, lam2=b, **opts).fit(X, Y, Z.argmax(1), sizes) for a, b in grid]
 
-    t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], solver="fast", tol=1e-6,
-                                        fit_intercept=False).fit(X, Y, Z.argmax(1), sizes), 1)
+    t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, Z.argmax(1), sizes), 1)
     t_path, res_path, peak_p = _measure(path, 1)
     t_cold, res_cold, peak_c = _measure(cold, 1)
     worst = max(abs(a.objective - b.objective_) / max(1.0, abs(b.objective_)) for a, b in zip(res_path, res_cold))
@@ -240,7 +241,7 @@ def bench_path(n: int, width: int, n_lams: int) -> list[Row]:
          f"all certified: {all(r.converged for r in res_path)}; largest |F_path − F_cold|/F = {worst:.1e}"),
         (f"{n_lams} cold fits", t_cold, float("nan"), peak_c, ""),
     ]
-    return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max to λ_max/100", entries,
+    return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max to λ_max/10", entries,
                    "one cold fit (smallest λ)")
 
 
@@ -287,7 +288,7 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
             ("Eq. (3)", lambda: bench_eq3(600, reps, slow=False, peers=False)),
             ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
             ("scaling", lambda: bench_scaling([500, 2000], 3, 500)),
-            ("path", lambda: bench_path(300, 3, 4)),
+            ("path", lambda: bench_path(300, 3, 4, time_limit=5.0)),
             ("predict", lambda: bench_predict(3, 20_000, reps)),
         ]
     else:
@@ -295,7 +296,7 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
             ("Eq. (3)", lambda: bench_eq3(4000, reps, slow=True)),
             ("full TRAL", lambda: bench_tral(4000, 100, 1, slow=True)),
             ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536)),
-            ("path", lambda: bench_path(4000, 20, 20)),
+            ("path", lambda: bench_path(4000, 20, 20, time_limit=120.0)),
             ("predict", lambda: bench_predict(50, 1_000_000, reps)),
         ]
     rows: list[Row] = []

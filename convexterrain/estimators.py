@@ -212,7 +212,7 @@ class TRAL:
             warm = {"V0": results[-1].V, "U0": results[-1].U} if results else {}
             results.append(
                 solve(problem, self.solver, tol=self.tol, max_iter=self.max_iter, time_limit=self.time_limit,
-                      **warm, **options)
+                      **{**options, **warm})
             )
         self.lam1, self.lam2 = pairs[-1]
         self._set_fitted(results[-1], base.modality_sizes)

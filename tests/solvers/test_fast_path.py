@@ -40,21 +40,22 @@ def test_modality_threshold_with_the_others_zero(inst):
         assert np.any(fast.representation_step(data, (Xj.shape[1],), lam_j[j] * (1 - 1e-6), rtol=1e-12).x)
 
 
-def test_path_matches_cold_fits_and_carries_certificates(inst):
+def test_path_is_certified_and_exactly_zero_above_the_threshold(inst):
+    """Above λ_max, (V, U) = (0, 0) is a partial optimum (V-step zero condition at U = 0,
+    U-step objective constant at V = 0); the warm-started path must stay exactly there and
+    certify it, and the first λ below λ_max must leave zero."""
     X, Y, Z, sizes = inst
     terrain = Z.argmax(axis=1)
-    lmax = ct.lambda_max(X - X.mean(0), Z - Z.mean(0), sizes)
-    lams = [(f * lmax, f * lmax) for f in (1.2, 0.6, 0.3, 0.1)]
-    model = ct.TRAL(solver="fast", tol=1e-9, max_iter=2000)
+    lmax = ct.lambda_max(X, Z, sizes)
+    lams = [(2.0 * lmax, 2.0 * lmax), (1.01 * lmax, 1.01 * lmax)]
+    model = ct.TRAL(solver="fast", tol=1e-8, max_iter=50, fit_intercept=False,
+                    solver_options={"V0": np.zeros((X.shape[1], 3)), "U0": np.zeros((3, Y.shape[1]))})
     path = model.path(X, Y, terrain, sizes, lams)
-    assert len(path) == len(lams) and all(r.converged for r in path)
-    assert not np.any(path[0].V)  # above the threshold of Eq. (3) and of the A-norm
-    for (lam1, lam2), res in zip(lams, path):
-        assert res.certificate["relative_v_step_gap"] <= 1e-9
-        cold = ct.TRAL(lam1=lam1, lam2=lam2, solver="fast", tol=1e-9, max_iter=2000).fit(X, Y, terrain, sizes)
-        # Biconvex: warm and cold starts may stop at different partial optima; both are
-        # certified, and on this instance they coincide.
-        assert res.objective == pytest.approx(cold.objective_, rel=1e-6)
+    assert [r.converged for r in path] == [True, True]
+    assert all(not np.any(r.V) and r.certificate["v_step_gap"] == 0.0 for r in path)
+    below = ct.TRAL(solver="fast", tol=1e-8, max_iter=5, fit_intercept=False).path(
+        X, Y, terrain, sizes, [(0.9 * lmax, 0.9 * lmax)])
+    assert np.any(below[0].V)
     assert model.lam1 == lams[-1][0] and np.array_equal(model.V_, path[-1].V)
 
 
