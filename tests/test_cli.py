@@ -11,7 +11,7 @@ def test_demo_json_compares_solvers(capsys):
     fits = rep["fits"]
     assert fits["mm"]["increases"] == 0 and fits["mm"]["status"] == "converged"
     assert fits["mm"]["objective"] < fits["paper"]["objective"]
-    assert "not implemented" in fits["fast"]["error"]
+    assert fits["fast"]["objective"] <= fits["paper"]["objective"]
     assert abs(sum(fits["mm"]["modality_importance"]["terrain"]) - 1) < 1e-12
 
 

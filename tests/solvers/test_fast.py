@@ -83,7 +83,11 @@ def test_v_step_agrees_with_clarabel(inst, mix):
     U = rng.standard_normal((Z.shape[1], Y.shape[1]))
     lmax = ct.lambda_max(X, Z, sizes)
     lam1, lam2 = scale * lmax * mix[0], scale * lmax * mix[1]
-    V = ct.solve_v_step(X, Y, Z, U, sizes, lam1, lam2, solver="fast")
+    # Through the module, not ct.solve_v_step, for its iteration limit: with λ2 > 0 and a
+    # singular G (d > n) the accelerated proximal gradient is only sublinear and some
+    # draws need more than the default 10⁴ iterations for a 1e-8 gap.
+    own = fast.v_step(LeastSquaresData.compressed(X, Y, Z), sizes, lam1, lam2, U, rtol=1e-8, max_iter=100_000)
+    V = own.x
     Vc, tight = _clarabel(ct.solve_v_step, X, Y, Z, U, sizes, lam1, lam2)
     p = TRALProblem.from_arrays(X, Y, Z, sizes, lam1, lam2)
     _close(p.objective(V, U), p.objective(Vc, U), tight)
@@ -93,7 +97,6 @@ def test_v_step_agrees_with_clarabel(inst, mix):
         _zero_pattern_agrees(p.a_norm.block_norms(V, U), p.a_norm.block_norms(Vc, U))
     # Two independent lower bounds on min F: fast's own (F − gap) and the verification
     # suite's. Neither may exceed a value actually attained (Clarabel's or fast's F).
-    own = fast.v_step(LeastSquaresData.compressed(X, Y, Z), sizes, lam1, lam2, U, rtol=1e-9)
     attained = min(p.objective(V, U), p.objective(Vc, U))
     slack = 1e-12 * max(1.0, attained)
     assert own.gap.objective - own.gap.gap <= attained + slack

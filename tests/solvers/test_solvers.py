@@ -105,9 +105,11 @@ def test_paper_increases_f_on_informative_instance():
     assert solve(p, "mm").objective < min(res.history)
 
 
-def test_fast_is_not_implemented():
-    with pytest.raises(NotImplementedError, match="not implemented"):
-        solve(_problem(0, 0.1, 0.1), "fast")
+def test_fast_returns_a_certified_result():
+    res = solve(_problem(0, 0.1, 0.1), "fast")
+    assert res.solver == "fast" and set(res.certificate) >= {"v_step_gap", "u_step_gap", "rtol"}
+    cert = res.certificate
+    assert res.converged == (max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-6)
 
 
 @pytest.mark.parametrize(
