@@ -28,7 +28,7 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -51,7 +51,6 @@ class VStepState:
     factor: GramFactor
     block_eigs: list[tuple[np.ndarray, np.ndarray]]
     Gam: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
 
     @classmethod
     def build(cls, G: np.ndarray, sizes: tuple[int, ...]) -> VStepState:
@@ -281,9 +280,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             Xt = np.empty_like(Zt)
             for g in slices:
                 Xt[g] = prox_a_rotated(Zt[g], s_pad, lam2 / L)
-            X = Xt @ P.T
-            # Where the threshold zeroed V^jU, round the rotated part away exactly.
-            return X
+            return Xt @ P.T
         X, Gam_p = prox_r_plus_a(Z, U, sizes, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
         Gam = L * Gam_p
         return X

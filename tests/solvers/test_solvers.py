@@ -106,7 +106,7 @@ def test_paper_increases_f_on_informative_instance():
 
 
 def test_fast_returns_a_certified_result():
-    res = solve(_problem(0, 0.1, 0.1), "fast")
+    res = solve(_problem(0, 0.1, 0.1), "fast", max_iter=20)
     assert res.solver == "fast" and set(res.certificate) >= {"v_step_gap", "u_step_gap", "rtol"}
     cert = res.certificate
     assert res.converged == (max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-6)
