@@ -16,6 +16,7 @@ from .estimators import TRAL, VARIANTS, modality_importance
 from .model_io import load_model, save_model
 from .solvers import SolverResult, representation_learning, solve_u_step, solve_v_step
 from .tral import TRALProblem, tral_objective, tral_objective_terms
+from .tral.thresholds import lambda_max, modality_thresholds
 
 __version__ = "0.1.0"
 
@@ -28,9 +29,11 @@ __all__ = [
     "TRALProblem",
     "TerrainDataset",
     "__version__",
+    "lambda_max",
     "load_dataset",
     "load_model",
     "modality_importance",
+    "modality_thresholds",
     "representation_learning",
     "save_model",
     "solve_u_step",

@@ -21,9 +21,11 @@ import numpy as np
 from ._validation import as_float_matrix, check_magnitude, check_modality_sizes, check_rows, encode_terrain
 from .errors import DataError
 from .solvers import SOLVERS, SolverResult, solve
+from .solvers.fast_vstep import VStepState
 from .tral.existence import Existence, existence_certificate
 from .tral.groups import group_sq_norms
 from .tral.intercept import INTERCEPT_MODES, intercept_data, with_bias
+from .tral.objective import check_lambdas
 from .tral.problem import TRALProblem
 
 
@@ -52,7 +54,8 @@ class TRAL:
         Weight of the A-norm ‖VU‖_A (Eq. 5), modality sparsity for behaviour.
     solver : {"mm", "paper", "alternating", "fast"}, default "mm"
         ``mm`` is the corrected monotone algorithm, ``paper`` Algorithm 1 as printed,
-        ``alternating`` exact conic block steps; ``fast`` is not implemented yet.
+        ``alternating`` exact conic block steps; ``fast`` exact zero blocks and a
+        certified stop (``tol`` is then the relative duality gap of both block steps).
     tol : float, default 1e-8
         Relative change of F at which the solver stops.
     max_iter : int, default 500
@@ -145,6 +148,20 @@ class TRAL:
         terrain : (n,) labels (integers, booleans or strings, mapped to ``classes_``) or (n, c) one-hot.
         modality_sizes : d_1..d_m, summing to d.
         """
+        problem = self._prepare(X, Y, terrain, modality_sizes)
+        res: SolverResult = solve(
+            problem,
+            self.solver,
+            tol=self.tol,
+            max_iter=self.max_iter,
+            time_limit=self.time_limit,
+            **(self.solver_options or {}),
+        )
+        return self._set_fitted(res, problem)
+
+    def _prepare(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int]) -> TRALProblem:
+        """Validate, set ``classes_``, the means and the sizes, and pose Eq. (4) at (lam1, lam2)
+        under the intercept treatment (docs/mathematics.md §10)."""
         if self.solver not in SOLVERS:
             raise ValueError(f"unknown solver {self.solver!r}; choose one of {', '.join(SOLVERS)}")
         X = as_float_matrix(X, "X")
@@ -163,16 +180,13 @@ class TRAL:
         self.x_mean_, self.y_mean_, self.z_mean_ = (
             (X.mean(axis=0), Y.mean(axis=0), Z.mean(axis=0)) if mode == "centre"
             else (np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])))
+        self.n_features_in_, self.modality_sizes_ = d, sizes
         Xp, Yp, Zp, psizes = intercept_data(X, Y, Z, sizes, mode)
-        problem = TRALProblem.from_arrays(Xp, Yp, Zp, psizes, self.lam1, self.lam2)
-        res: SolverResult = solve(
-            problem,
-            self.solver,
-            tol=self.tol,
-            max_iter=self.max_iter,
-            time_limit=self.time_limit,
-            **(self.solver_options or {}),
-        )
+        return TRALProblem.from_arrays(Xp, Yp, Zp, psizes, self.lam1, self.lam2)
+
+    def _set_fitted(self, res: SolverResult, problem: TRALProblem) -> TRAL:
+        """Learned attributes from a solver result on ``problem`` (as posed by :meth:`_prepare`)."""
+        d, mode = self.n_features_in_, self._intercept_mode()
         self.result_ = res
         self.V_, self.U_ = res.V[:d], res.U
         if mode == "bias":
@@ -180,21 +194,51 @@ class TRAL:
         elif mode == "centre":
             self.intercept_ = self.z_mean_ - self.x_mean_ @ self.V_
         else:
-            self.intercept_ = np.zeros(Z.shape[1])
+            self.intercept_ = np.zeros(res.V.shape[1])
         self.objective_, self.history_ = res.objective, list(res.history)
         self.n_iter_, self.converged_ = res.n_iter, res.converged
-        self.modality_sizes_ = sizes
-        self.n_features_in_ = d
-        self.modality_importance_ = modality_importance(self.V_, res.U, sizes)
+        self.modality_importance_ = modality_importance(self.V_, res.U, self.modality_sizes_)
         self.existence_: Existence = existence_certificate(problem, res.objective)
+        # stacklevel 3: the user's fit / path call.
         if mode == "centre":
             warnings.warn("fit_intercept='centre' centres Z, so Eq. (4) has in general no minimiser: F decreases while "
                           "||U|| grows (docs/mathematics.md §9); predictions use V U, U_ alone is not meaningful. "
                           "The default fit_intercept=True (a constant feature) has one (§10).", ExistenceWarning,
-                          stacklevel=2)
+                          stacklevel=3)
         elif not self.existence_.minimiser_exists:
-            warnings.warn(self.existence_.summary(), ExistenceWarning, stacklevel=2)
+            warnings.warn(self.existence_.summary(), ExistenceWarning, stacklevel=3)
         return self
+
+    def path(
+        self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int], lams: Sequence[tuple[float, float]]
+    ) -> list[SolverResult]:
+        """Fit Eq. (4) at every (λ1, λ2) of ``lams`` in the given order, each warm-started
+        at the previous solution, on data compressed once.
+
+        With ``solver="fast"`` the factorisation of G is computed once for the whole path
+        and every result carries its duality-gap ``certificate``. Order the grid from large
+        to small λ (the usual path direction: solutions grow from zero). The estimator ends
+        fitted at the last point; every point's full result is returned.
+        """
+        pairs = [(float(a), float(b)) for a, b in lams]
+        if not pairs:
+            raise DataError("lams is empty: give at least one (lam1, lam2) pair")
+        base = self._prepare(X, Y, terrain, modality_sizes)
+        options = dict(self.solver_options or {})
+        if self.solver == "fast" and "state" not in options:
+            options["state"] = VStepState.build(base.data.gram, base.modality_sizes)
+        results: list[SolverResult] = []
+        for lam1, lam2 in pairs:
+            check_lambdas(lam1, lam2)
+            problem = TRALProblem(base.data, base.modality_sizes, lam1, lam2)
+            warm = {"V0": results[-1].V, "U0": results[-1].U} if results else {}
+            results.append(
+                solve(problem, self.solver, tol=self.tol, max_iter=self.max_iter, time_limit=self.time_limit,
+                      **{**options, **warm})
+            )
+        self.lam1, self.lam2 = pairs[-1]
+        self._set_fitted(results[-1], problem)
+        return results
 
     def _intercept_mode(self) -> str:
         fi = self.fit_intercept

@@ -30,6 +30,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "sweep",
     "plot",
     "reproduce",
+    "bench",
 )
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
