@@ -46,6 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from ._io import atomic_write
+from ._validation import MAX_MAGNITUDE
+from .data.dataset import LOAD_ERRORS, MAX_LOAD_BYTES, _check_uncompressed_size
 from .errors import DataError
 
 FORMAT = "convexterrain.model/1"
@@ -205,10 +207,25 @@ def load_model(path: str | os.PathLike) -> LoadedModel:
     if not path.is_file():
         raise DataError(f"no model file at {path}")
     try:
+        return _load_model(path)
+    except DataError:
+        raise
+    except LOAD_ERRORS as exc:  # a damaged file: never a bare traceback (fuzzed in tests/reliability)
+        raise DataError(f"cannot read model file {path}: {type(exc).__name__}: {exc}") from None
+
+
+def _load_model(path: Path) -> LoadedModel:
+    # A small compressed file can declare terabytes: refuse before numpy allocates them.
+    _check_uncompressed_size(path, MAX_LOAD_BYTES)
+    try:
         with np.load(path, allow_pickle=False) as z:
             contents = {k: z[k] for k in z.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise DataError(f"{path} is not a convexterrain model file (a pickle-free .npz): {exc}") from None
+    # np.load hands back raw bytes for a member that is not a .npy array.
+    raw = sorted(k for k, v in contents.items() if not isinstance(v, np.ndarray))
+    if raw:
+        raise DataError(f"{path}: member(s) {raw} are not numpy arrays")
     if "metadata" not in contents or contents["metadata"].dtype.kind != "U" or contents["metadata"].ndim != 0:
         raise DataError(f"{path} is not a convexterrain model file: no JSON 'metadata' entry")
     try:
@@ -271,6 +288,12 @@ def _check_tral(est) -> str | None:
     for a, shape in expected.items():
         if getattr(est, a).shape != shape:
             return f"{a} has shape {getattr(est, a).shape}, expected {shape}"
+    for a in ("V_", "U_", "intercept_", "x_mean_", "y_mean_", "z_mean_"):
+        arr = getattr(est, a)
+        if arr.dtype.kind != "f" or not np.all(np.isfinite(arr)):
+            return f"{a} must hold finite floats (dtype {arr.dtype})"
+        if arr.size and float(np.max(np.abs(arr))) > MAX_MAGNITUDE:  # a fit never gets there; a damaged file can
+            return f"{a} has entries above {MAX_MAGNITUDE:g} in magnitude"
     if sum(sizes) != d or min(sizes, default=0) < 1:
         return f"modality_sizes_ {sizes} do not partition d = {d} features"
     return None

@@ -168,6 +168,23 @@ def valid_results_bytes() -> bytes:
                        "figures": {"bound": "inf", "history": [3.5, 2.0, 1.25]}}).encode()
 
 
+def valid_model_bytes() -> bytes:
+    """A small valid model file (``convexterrain.model/1``) of a fitted TRAL, in memory."""
+    from ..estimators import TRAL
+    from ..model_io import save_model
+    from .synthetic import make_tral_instance
+
+    ds = make_tral_instance(n=30, modality_sizes=(2, 3), n_classes=2, seed=0)
+    est = TRAL(solver="mm", max_iter=5).fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    with tempfile.TemporaryDirectory() as tmp:
+        return save_model(est, Path(tmp) / "model.npz").read_bytes()
+
+
+def valid_labels_bytes() -> bytes:
+    """A small valid ``LABELS.csv`` (``start,end,terrain``, seconds of the bag's clock)."""
+    return b"start,end,terrain\n0.0,12.5,grass\n12.5,30.0,concrete\n"
+
+
 @dataclass(frozen=True)
 class FuzzTarget:
     """One loader to fuzz: ``loader`` is ``"module:function"``, ``valid()`` the bytes of a valid file."""
@@ -186,4 +203,6 @@ class FuzzTarget:
 TARGETS: list[FuzzTarget] = [
     FuzzTarget("dataset", "convexterrain.data.dataset:load_dataset", valid_dataset_bytes, ".npz"),
     FuzzTarget("results", "convexterrain.data.results:load_results", valid_results_bytes, ".json"),
+    FuzzTarget("model", "convexterrain.model_io:load_model", valid_model_bytes, ".npz"),
+    FuzzTarget("labels", "convexterrain.ingest.labels:read_labels", valid_labels_bytes, ".csv"),
 ]

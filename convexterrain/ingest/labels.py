@@ -43,6 +43,13 @@ def read_labels(path: str | os.PathLike) -> list[Segment]:
     path = Path(path)
     if not path.is_file():
         raise DataError(f"no labels file at {path}")
+    try:
+        return _read_labels(path)
+    except (UnicodeDecodeError, csv.Error) as exc:  # not text, or not CSV (fuzzed in tests/reliability)
+        raise DataError(f"{path} is not a UTF-8 CSV file: {exc}") from None
+
+
+def _read_labels(path: Path) -> list[Segment]:
     with open(path, newline="", encoding="utf-8") as fh:
         reader = csv.DictReader(fh)
         header = [h.strip() for h in (reader.fieldnames or [])]
