@@ -26,15 +26,16 @@ def small_problem():
 def test_crosscheck_statuses_and_agreement(small_problem):
     ds = small_problem
     prob = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.5, 0.5)
-    opts = {s: {"tol": 1e-10, "max_iter": 1000} for s in ("mm", "alternating[clarabel]")}
+    opts = {s: {"tol": 1e-10, "max_iter": 1000} for s in ("mm", "alternating[clarabel]", "fast")}
     rep = cv.crosscheck_solvers(prob, ("paper", "mm", "alternating[clarabel]", "alternating[osqp]", "fast"),
                                 solver_options=opts, step_solvers=("clarabel", "mm", "osqp"))
     status = {r["solver"]: r["status"] for r in rep.rows}
     assert status == {"paper": "ok", "mm": "ok", "alternating[clarabel]": "ok",
-                      "alternating[osqp]": "not applicable", "fast": "not available"}
+                      "alternating[osqp]": "not applicable", "fast": "ok"}
     assert rep.ok, rep.summary
     rows = {r["solver"]: r for r in rep.rows if r["status"] == "ok"}
     assert rows["mm"]["partial_optimum"] and rows["alternating[clarabel]"]["partial_optimum"]
+    assert rows["fast"]["partial_optimum"]
     assert abs(rows["mm"]["objective"] - rows["alternating[clarabel]"]["objective"]) < 1e-6 * rows["mm"]["objective"]
     assert {s["solver"]: s["status"] for s in rep.steps}["osqp"] == "not applicable"
     json.dumps(rep.to_dict())
