@@ -26,7 +26,10 @@ def _kkt_check(A, U, lam, G, val):
     if safe_norm(G) < 1.0 - 1e-9:
         assert safe_norm(grad) <= 1e-8 * max(lam * safe_norm(A) * safe_norm(U), 1e-300)
     else:
-        cos = -np.sum(grad * G) / (safe_norm(grad) * safe_norm(G) + 1e-300)
+        # Normalise each factor first: an additive guard such as "+ 1e-300" in the denominator
+        # is not negligible when the gradient itself is ~1e-293 (A ~ 1e-143, lam ~ 1e-150).
+        ng, nG = safe_norm(grad), safe_norm(G)
+        cos = -float(np.sum((grad / ng) * (G / nG))) if ng > 0 and nG > 0 else 1.0
         assert cos >= 1 - 1e-8 or safe_norm(grad) <= 1e-8 * lam * safe_norm(A) * safe_norm(U)
 
 
