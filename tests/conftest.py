@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from convexterrain import TerrainDataset
 from convexterrain.data.synthetic import make_tral_instance
+
+# CI draws a fixed sequence of examples, so a submission's verdict does not depend on the
+# draw; elsewhere hypothesis explores at random (and remembers failures in its database).
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture

@@ -79,7 +79,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
     parser.add_argument("--folds", type=int, default=3, help="familiar-terrain folds (default 3)")
     parser.add_argument("--solver", default="mm", help="TRAL solver (default mm)")
-    parser.add_argument("--max-iter", type=int, default=None, help="TRAL iteration budget per fit (default 10)")
+    parser.add_argument("--max-iter", type=int, default=None, help="TRAL iteration budget per fit (default 300)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the λ sweep")
     parser.add_argument("--from-results", action="store_true",
                         help="only redraw tables, figures and claims from the files already in --out")

@@ -66,13 +66,15 @@ INNER_FOLDS = 2
 class TRALConfig:
     """How every TRAL fit of a reproduction is solved (recorded in the manifest).
 
-    ``max_iter`` and ``time_limit`` are a budget: on centred data F keeps decreasing slowly
-    while ‖U‖ grows (docs/mathematics.md §9), so the relative-change rule rarely fires and
-    the budget is what stops a fit; each fit's status and certificate say where it stopped.
+    ``max_iter`` and ``time_limit`` are a budget; each fit's status and certificate say
+    where it stopped. With the default intercept (a constant feature, docs/mathematics.md
+    §10) every fit of the full run stopped by itself well inside 300 iterations and was
+    certified; on the centred form F keeps decreasing while ‖U‖ grows (§9) and only the
+    budget stops a fit.
     """
 
     solver: str = "mm"
-    max_iter: int = 10
+    max_iter: int = 300
     time_limit: float | None = None
     tol: float = 1e-8
     certify: bool = True
