@@ -92,7 +92,7 @@ class TRAL:
         tol: float = 1e-8,
         max_iter: int = 500,
         time_limit: float | None = None,
-        fit_intercept: bool = True,
+        fit_intercept: bool | str = True,
         solver_options: dict | None = None,
     ) -> None:
         self.lam1 = lam1

@@ -171,7 +171,7 @@ def register(sub) -> None:
         p = sub.add_parser(name, help=helptext, description=helptext[0].upper() + helptext[1:] + ".",
                            epilog=_EXAMPLES[name])
         data_args(p)
-        p.add_argument("--solvers", default="paper,mm,alternating", help="comma-separated solver names")
+        p.add_argument("--solvers", default="paper,mm,alternating,fast", help="comma-separated solver names")
         p.add_argument("--max-iter", type=int, default=500, help="iteration limit of each solver (default 500)")
         if name == "fit":
             p.add_argument("--save", metavar="MODEL",
