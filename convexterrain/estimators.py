@@ -4,7 +4,8 @@ Intercept (docs/mathematics.md §2, §10). Eq. (4) has no bias. With ``fit_inter
 (default, the ``"bias"`` treatment of :mod:`convexterrain.tral.intercept`) a constant
 feature is appended to X as its own one-feature modality, Z stays one-hot and Y raw: the
 terrain scores are ``ẑ = V_ᵀx + intercept_`` and the controls ``ŷ = U_ᵀẑ``. This F has a
-minimiser whenever some point lies below the level L_∞ of §10; the fit records the
+minimiser whenever some point lies below the level L_∞ of §10 and λ1 > 0 or X has full
+column rank; the fit records the
 certificate in ``existence_`` and warns when it does not hold. ``fit_intercept="centre"``
 is the earlier treatment (centre X, Z, Y and add the means back), whose F has in general
 no minimiser (§9: F falls while ‖U‖ grows); it warns. ``fit_intercept=False`` uses the
