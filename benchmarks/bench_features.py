@@ -24,7 +24,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
-import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 
 import cv2  # noqa: E402
@@ -36,6 +35,7 @@ from convexterrain.features.config import FeatureConfig  # noqa: E402
 from convexterrain.features.hog import hog_features  # noqa: E402
 from convexterrain.features.image import check_depth, check_rgb, depth_to_working_uint8, to_working  # noqa: E402
 from convexterrain.features.lbp import lbp_histogram  # noqa: E402
+from convexterrain.timing import median_time  # noqa: E402
 
 
 def synthetic_frame(width: int, height: int, seed: int = 0) -> dict:
@@ -57,17 +57,6 @@ def synthetic_frame(width: int, height: int, seed: int = 0) -> dict:
     body = 0.85 * wheel
     return {"rgb": rgb, "depth": depth, "points": points, "imu": (t_imu, accel, gyro), "odom": (t_odo, wheel, body)}
 
-
-def median_time(fn: Callable[[], object], repeats: int) -> float:
-    """Median wall time of ``fn()`` in seconds over ``repeats`` calls (after 3 warm-up calls)."""
-    for _ in range(3):
-        fn()
-    times = np.empty(repeats)
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times[i] = time.perf_counter() - t0
-    return float(np.median(times))
 
 
 def main() -> None:
@@ -99,10 +88,10 @@ def main() -> None:
     }
 
     full = median_time(lambda: features.extract_frame_features(f["rgb"], f["depth"], f["points"], f["imu"], f["odom"],
-                                                               cfg), args.repeats)
-    per = {name: median_time(fn, args.repeats) for name, fn in stages.items()}
+                                                               cfg), args.repeats, warmup=3)
+    per = {name: median_time(fn, args.repeats, warmup=3) for name, fn in stages.items()}
     all_points = median_time(lambda: features.extract_geometry_features(f["points"], FeatureConfig(max_points=None)),
-                             max(5, args.repeats // 10))
+                             max(5, args.repeats // 10), warmup=3)
     total = sum(per.values())
     d = sum(features.modality_sizes(cfg).values())
 

@@ -13,11 +13,11 @@ the ratio says what the vectorised gridding buys. The issue asks for well under 
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
 from convexterrain.features.lidar_cells import lidar_cell_features
+from convexterrain.timing import median_time
 
 
 def per_cell_loop(pts: np.ndarray, rem: np.ndarray, cell: float = 0.5) -> np.ndarray:
@@ -34,14 +34,6 @@ def per_cell_loop(pts: np.ndarray, rem: np.ndarray, cell: float = 0.5) -> np.nda
         out.append([np.ptp(p[:, 2]), rem[sel].mean(), rem[sel].var(), w[0], np.arccos(min(abs(n[2]), 1.0))])
     return np.array(out)
 
-
-def median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return float(np.median(times))
 
 
 def main() -> None:

@@ -12,9 +12,7 @@ recomputing from scratch.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +21,7 @@ from scipy.sparse.csgraph import dijkstra
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from convexterrain import planning  # noqa: E402
+from convexterrain.timing import median_time  # noqa: E402
 
 
 def graph8(cost: np.ndarray):
@@ -37,14 +36,6 @@ def graph8(cost: np.ndarray):
         w.append(np.full(src.size, np.hypot(dr, dc)) * cost.ravel()[src.ravel()])
     return coo_matrix((np.concatenate(w), (np.concatenate(cols), np.concatenate(rows))), shape=(H * W,) * 2).tocsr()
 
-
-def median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def main() -> int:

@@ -94,6 +94,19 @@ def plot_sweep(path: Path, out: Path) -> tuple[Path, dict]:
     return _save(fig, out), {"groups": keys, "rmse": [groups[k]["rmse"] for k in keys]}
 
 
+def importance_bars(ax, names: list[str], terrain: np.ndarray, behavior: np.ndarray) -> None:
+    """Fig. 6 on ``ax``: normalised modality importance for terrain classification and behaviour
+    generation side by side (docs/mathematics.md §8). Used for a model file and by the TRAL
+    reproduction."""
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, terrain, 0.4, label="terrain classification (Σ_i ‖v_i^j‖)")
+    ax.bar(x + 0.2, behavior, 0.4, label="behaviour generation (‖V^j U‖_F)")
+    ax.set_xticks(x, names, rotation=30, ha="right")
+    ax.set_ylabel("normalised importance")
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+
+
 def plot_model(path: Path, out: Path) -> tuple[Path, dict]:
     """Modality importance of a saved model (TRAL paper Fig. 6; docs/mathematics.md §8)."""
     from .model_io import load_model
@@ -101,15 +114,9 @@ def plot_model(path: Path, out: Path) -> tuple[Path, dict]:
     m = load_model(path)
     imp = m.estimator.modality_importance_
     names = m.modality_names or [f"m{k}" for k in range(len(imp["terrain"]))]
-    x = np.arange(len(names))
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(names) + 2), 4))
-    ax.bar(x - 0.2, imp["terrain"], 0.4, label="terrain (Σ_i ‖v_i^j‖)")
-    ax.bar(x + 0.2, imp["behavior"], 0.4, label="behaviour (‖V^j U‖_F)")
-    ax.set_xticks(x, names, rotation=30, ha="right")
-    ax.set_ylabel("normalised importance")
-    ax.legend()
-    ax.grid(True, axis="y", alpha=0.3)
+    importance_bars(ax, names, imp["terrain"], imp["behavior"])
     ax.set_title(f"modality importance of {m.estimator!r} ({path.name})", fontsize=10)
     fig.tight_layout()
     return _save(fig, out), {"modalities": names, "terrain": imp["terrain"], "behavior": imp["behavior"]}

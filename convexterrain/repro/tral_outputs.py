@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_write
+from ..plots import importance_bars
 from .tral_paper import METHODS, PAPER_LABELS, TABLE_NAMES, TABLES
 
 PROTOCOL_OF_TABLE = {"table1": "familiar", "table2": "unfamiliar"}
@@ -159,14 +160,9 @@ def importance_figure(out: Path) -> Path | None:
     names, terrain, behavior = importance_means(out)
     if not names:
         return None
-    x = np.arange(len(names))
     fig, ax = plt.subplots(figsize=(8, 3.4))
-    ax.bar(x - 0.2, terrain, 0.4, label="terrain classification (Σ_i ‖v_i^j‖)")
-    ax.bar(x + 0.2, behavior, 0.4, label="behaviour generation (‖V^j U‖_F)")
-    ax.set_xticks(x, names, rotation=40)
-    ax.set_ylabel("normalised importance")
+    importance_bars(ax, names, terrain, behavior)
     ax.set_title("Fig. 6: TRAL (λ1 = λ2 = 0.1), mean over all folds of both protocols")
-    ax.legend(fontsize=8)
     _save(fig, out / "fig6.png")
     plt.close(fig)
     return out / "fig6.png"
