@@ -134,6 +134,8 @@ def _read_stream(reader, conns, topic: str, decode) -> tuple[np.ndarray, np.ndar
 
 
 def _check_order(stamps_ns: np.ndarray, topic: str) -> None:
+    # Not timeseries.check_timestamps: that works on float seconds, whose spacing at epoch-scale
+    # stamps (~1.7e9 s) is ~2e-7 s, so nanosecond duplicates or inversions would be lost.
     d = np.diff(stamps_ns)
     if np.any(d <= 0):
         i = int(np.flatnonzero(d <= 0)[0])
