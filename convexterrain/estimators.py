@@ -18,15 +18,16 @@ import warnings
 from collections.abc import Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from ._validation import as_float_matrix, check_magnitude, check_modality_sizes, check_rows, encode_terrain
 from .errors import DataError
-from .solvers import SOLVERS, SolverResult, solve
+from .solvers import Fast, Solver, SolverResult, make_solver
 from .solvers.fast_vstep import VStepState
 from .tral.existence import Existence, existence_certificate
-from .tral.groups import group_sq_norms
 from .tral.intercept import INTERCEPT_MODES, intercept_data, with_bias
 from .tral.objective import check_lambdas
+from .tral.penalties import ANorm, RNorm
 from .tral.problem import TRALProblem
 
 
@@ -44,8 +45,12 @@ VARIANTS: dict[str, tuple[float, float]] = {
 }
 
 
-class TRAL:
+class TRAL(BaseEstimator):
     """Joint terrain representation and apprenticeship learning (Eq. 4).
+
+    A scikit-learn estimator (``BaseEstimator``: ``get_params``, ``set_params``, ``clone``
+    and the repr come from there), whose ``fit`` takes the terrain labels beside the
+    controls: ``fit(X, Y, terrain)``.
 
     Parameters
     ----------
@@ -53,10 +58,13 @@ class TRAL:
         Weight of the R-norm ‖V‖_R (Eq. 2), modality sparsity for terrain classification.
     lam2 : float, default 0.1
         Weight of the A-norm ‖VU‖_A (Eq. 5), modality sparsity for behaviour.
-    solver : {"mm", "paper", "alternating", "fast"}, default "mm"
+    solver : {"mm", "paper", "alternating", "fast"} or a Solver, default "mm"
         ``mm`` is the corrected monotone algorithm, ``paper`` Algorithm 1 as printed,
         ``alternating`` exact conic block steps; ``fast`` exact zero blocks and a
         certified stop (``tol`` is then the relative duality gap of both block steps).
+        The strings are shorthands of the solver classes of :mod:`convexterrain.solvers`
+        (``MM(linear_solver="pcg")``, ``Alternating(conic="scs")``, ...), which may be
+        given instead; ``tol``, ``max_iter`` and ``time_limit`` below apply to either.
     tol : float, default 1e-8
         Relative change of F at which the solver stops.
     max_iter : int, default 500
@@ -67,8 +75,11 @@ class TRAL:
         ``"centre"``: centre X, Z, Y (no minimiser in general; warns, docs/mathematics.md §9).
         False (= ``"none"``): no intercept (module docstring).
     solver_options : dict or None
-        Extra options for the solver (e.g. ``{"eps": 1e-8}`` for mm/paper,
-        ``{"conic_solver": "scs"}`` for alternating).
+        Extra options for a solver given by name (e.g. ``{"eps": 1e-8}`` for mm/paper,
+        ``{"conic": "scs"}`` for alternating); with a Solver object, its constructor's.
+    modality_sizes : sequence of int or None
+        Sizes d_1..d_m of the feature modalities, summing to d (as ``groups`` of skglm's
+        ``GroupLasso``). May instead be given to :meth:`fit` (the earlier signature).
 
     Attributes
     ----------
@@ -89,12 +100,13 @@ class TRAL:
         self,
         lam1: float = 0.1,
         lam2: float = 0.1,
-        solver: str = "mm",
+        solver: str | Solver = "mm",
         tol: float = 1e-8,
         max_iter: int = 500,
         time_limit: float | None = None,
         fit_intercept: bool | str = True,
         solver_options: dict | None = None,
+        modality_sizes: Sequence[int] | None = None,
     ) -> None:
         self.lam1 = lam1
         self.lam2 = lam2
@@ -104,6 +116,7 @@ class TRAL:
         self.time_limit = time_limit
         self.fit_intercept = fit_intercept
         self.solver_options = solver_options
+        self.modality_sizes = modality_sizes
 
     # ------------------------------------------------------------- sklearn API
     @classmethod
@@ -114,63 +127,56 @@ class TRAL:
         lam1, lam2 = VARIANTS[name]
         return cls(lam1=lam1, lam2=lam2, **params)
 
-    def get_params(self, deep: bool = True) -> dict:
-        return {
-            "lam1": self.lam1,
-            "lam2": self.lam2,
-            "solver": self.solver,
-            "tol": self.tol,
-            "max_iter": self.max_iter,
-            "time_limit": self.time_limit,
-            "fit_intercept": self.fit_intercept,
-            "solver_options": self.solver_options,
-        }
-
-    def set_params(self, **params: object) -> TRAL:
-        valid = self.get_params()
-        for key, value in params.items():
-            if key not in valid:
-                raise ValueError(f"invalid parameter {key!r} for TRAL; valid: {', '.join(valid)}")
-            setattr(self, key, value)
-        return self
-
-    def __repr__(self) -> str:
-        defaults = TRAL().get_params()
-        changed = {k: v for k, v in self.get_params().items() if v != defaults[k]}
-        return f"TRAL({', '.join(f'{k}={v!r}' for k, v in changed.items())})"
-
     # --------------------------------------------------------------------- fit
-    def fit(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int]) -> TRAL:
+    def fit(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int] | None = None) -> TRAL:
         """Fit V and U by minimising Eq. (4).
 
         Parameters
         ----------
         X : (n, d) features.  Y : (n, r) or (n,) expert controls.
         terrain : (n,) labels (integers, booleans or strings, mapped to ``classes_``) or (n, c) one-hot.
-        modality_sizes : d_1..d_m, summing to d.
+        modality_sizes : d_1..d_m, summing to d; default the constructor's ``modality_sizes``.
         """
         problem = self._prepare(X, Y, terrain, modality_sizes)
-        res: SolverResult = solve(
-            problem,
-            self.solver,
-            tol=self.tol,
-            max_iter=self.max_iter,
-            time_limit=self.time_limit,
-            **(self.solver_options or {}),
-        )
-        return self._set_fitted(res, problem)
+        return self._set_fitted(self._solver().solve(problem, *self._start()), problem)
 
-    def _prepare(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int]) -> TRALProblem:
+    def _start(self) -> tuple[object, object]:
+        """A start point given as ``solver_options={"V0": ..., "U0": ...}`` (default: none)."""
+        opts = self.solver_options or {}
+        return opts.get("V0"), opts.get("U0")
+
+    def _solver(self) -> Solver:
+        """The solver object, with the estimator's tol, max_iter and time_limit."""
+        shared = {"tol": self.tol, "max_iter": self.max_iter, "time_limit": self.time_limit}
+        options = {k: v for k, v in (self.solver_options or {}).items() if k not in ("V0", "U0")}
+        if isinstance(self.solver, Solver):
+            if options:
+                raise ValueError("solver_options is for a solver given by name; pass the options to the Solver object")
+            return self.solver.replace(**shared)
+        return make_solver(self.solver, **shared, **options)
+
+    def _modality_sizes(self, modality_sizes: Sequence[int] | None) -> Sequence[int]:
+        if modality_sizes is None:
+            if self.modality_sizes is None:
+                raise DataError("modality_sizes is missing: give it to the constructor, TRAL(modality_sizes=...), "
+                                "or to fit")
+            return self.modality_sizes
+        if self.modality_sizes is not None and tuple(modality_sizes) != tuple(self.modality_sizes):
+            raise DataError(f"modality_sizes {list(modality_sizes)} given to fit differ from the constructor's "
+                            f"{list(self.modality_sizes)}")
+        return modality_sizes
+
+    def _prepare(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int] | None) -> TRALProblem:
         """Validate, set ``classes_``, the means and the sizes, and pose Eq. (4) at (lam1, lam2)
-        under the intercept treatment (docs/mathematics.md §10)."""
-        if self.solver not in SOLVERS:
-            raise ValueError(f"unknown solver {self.solver!r}; choose one of {', '.join(SOLVERS)}")
+        under the intercept treatment (docs/mathematics.md §10). The one validation of a fit:
+        the solvers trust the problem."""
+        self._solver()  # an unknown solver or a bad option fails before any work
         X = as_float_matrix(X, "X")
         check_magnitude(X, "X")  # before the constant feature is appended, which would hide a bad scale
         n, d = X.shape
         Y = as_float_matrix(Y, "Y", allow_1d=True)
         check_rows(Y, n, "Y")
-        sizes = check_modality_sizes(modality_sizes, d)
+        sizes = check_modality_sizes(self._modality_sizes(modality_sizes), d)
         # scikit-learn's label rule (any integers, booleans or strings; classes_ sorted):
         # _validation.encode_labels.
         Z, self.classes_ = encode_terrain(terrain, n)
@@ -211,7 +217,8 @@ class TRAL:
         return self
 
     def path(
-        self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int], lams: Sequence[tuple[float, float]]
+        self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int] | None = None,
+        lams: Sequence[tuple[float, float]] = (),
     ) -> list[SolverResult]:
         """Fit Eq. (4) at every (λ1, λ2) of ``lams`` in the given order, each warm-started
         at the previous solution, on data compressed once.
@@ -225,18 +232,15 @@ class TRAL:
         if not pairs:
             raise DataError("lams is empty: give at least one (lam1, lam2) pair")
         base = self._prepare(X, Y, terrain, modality_sizes)
-        options = dict(self.solver_options or {})
-        if self.solver == "fast" and "state" not in options:
-            options["state"] = VStepState.build(base.data.gram, base.modality_sizes)
+        solver = self._solver()
+        if isinstance(solver, Fast) and solver.state is None:
+            solver = solver.replace(state=VStepState.build(base.data.gram, base.modality_sizes))
         results: list[SolverResult] = []
         for lam1, lam2 in pairs:
             check_lambdas(lam1, lam2)
             problem = TRALProblem(base.data, base.modality_sizes, lam1, lam2)
-            warm = {"V0": results[-1].V, "U0": results[-1].U} if results else {}
-            results.append(
-                solve(problem, self.solver, tol=self.tol, max_iter=self.max_iter, time_limit=self.time_limit,
-                      **{**options, **warm})
-            )
+            warm = (results[-1].V, results[-1].U) if results else self._start()
+            results.append(solver.solve(problem, *warm))
         self.lam1, self.lam2 = pairs[-1]
         self._set_fitted(results[-1], problem)
         return results
@@ -318,8 +322,9 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
     An all-zero read-out (every block zero) has no meaningful normalisation and is
     returned as NaN.
     """
-    terrain = np.sqrt(group_sq_norms(V, modality_sizes)).sum(axis=1)
-    behavior = np.sqrt(group_sq_norms(V @ U, modality_sizes).sum(axis=1))
+    sizes = tuple(modality_sizes)
+    terrain = RNorm(sizes).block_norms(V).sum(axis=1)
+    behavior = ANorm(sizes).block_norms(V, U)
 
     def normalise(a: np.ndarray) -> np.ndarray:
         s = a.sum()

@@ -53,7 +53,7 @@ def test_params_clone_and_variants():
     assert clone.get_params() == est.get_params()
     assert repr(est) == "TRAL(lam1=0.3, solver='paper')"
     assert est.set_params(lam2=2.0).lam2 == 2.0
-    with pytest.raises(ValueError, match="invalid parameter"):
+    with pytest.raises(ValueError, match="(?i)invalid parameter"):
         est.set_params(alpha=1)
     v = ct.TRAL.variant("lambda1=0")
     assert (v.lam1, v.lam2) == (0.0, 0.1)

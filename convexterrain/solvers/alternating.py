@@ -8,68 +8,67 @@ F decreases monotonically up to the conic solver's tolerance.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from ..tral.conic import u_step_problem, v_step_problem
 from ..tral.problem import TRALProblem
-from .conic_solve import CONIC_SOLVERS, DEFAULT_OPTIONS, check_solver_name, solve_conic
-from .init import resolve_start
-from .result import SolverResult, iterate
-from .screening import joint_is_zero, zero_result
+from .base import Solver
+from .conic_solve import CONIC_SOLVERS, DEFAULT_OPTIONS, check_solver_name, conic_not_applicable, solve_conic
+from .result import SolverResult
 
 
-def solve(
-    problem: TRALProblem,
-    *,
-    V0: np.ndarray | None = None,
-    U0: np.ndarray | None = None,
-    tol: float = 1e-8,
-    max_iter: int = 200,
-    time_limit: float | None = None,
-    conic_solver: str = "clarabel",
-    solver_options: dict | None = None,
-    keep_iterates: bool = False,
-    callback: Callable | None = None,
-) -> SolverResult:
+class Alternating(Solver):
     """Alternate exact V- and U-steps, each a cvxpy problem built once (DPP parameters).
 
     Parameters
     ----------
-    conic_solver : "clarabel", "scs" or "osqp" (the last only when every step is a QP).
+    conic : "clarabel", "scs" or "osqp" (the last only when every step is a QP).
     solver_options : passed to ``cp.Problem.solve``, over :data:`DEFAULT_OPTIONS`.
+    conic_solver : the former name of ``conic`` (still accepted).
+    **options : the shared options of :class:`~convexterrain.solvers.base.Solver`.
 
     Raises
     ------
     SolverError
         When a step's status is not optimal; the message names the solver and status.
     """
-    name = check_solver_name(conic_solver, tuple(CONIC_SOLVERS))
-    options = dict(solver_options or {})
-    V, U = resolve_start(problem, V0, U0)
-    v_step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
-    u_step = u_step_problem(problem.data, problem.modality_sizes, problem.lam2)
 
-    def step(V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        v_step.parameter.value = U
-        V_new = solve_conic(v_step, name, **options)
-        u_step.parameter.value = V_new
-        return V_new, solve_conic(u_step, name, **options)
+    name = "alternating"
+    monotone = True
+    # Clarabel stops at a relative gap of 1e-8, so an exact-in-theory block step can land up
+    # to about that much above the block minimum (verification.decrease).
+    decrease_rtol = 1e-7
+    screens_zero = True  # exact zeros instead of a conic solver's 1e-9 (screening.py)
+    default_max_iter = 200
 
-    guards = {"conic_solver": name, "solver_options": {**DEFAULT_OPTIONS[name], **options}}
-    if joint_is_zero(problem):  # exact zeros instead of a conic solver's 1e-9 (screening.py)
-        return zero_result(problem, V, U, f"alternating[{name}]", guards)
-    return iterate(
-        problem,
-        step,
-        V,
-        U,
-        solver=f"alternating[{name}]",
-        tol=tol,
-        max_iter=max_iter,
-        time_limit=time_limit,
-        guards=guards,
-        keep_iterates=keep_iterates,
-        callback=callback,
-    )
+    def __init__(self, conic: str = "clarabel", *, solver_options: dict | None = None, conic_solver: str | None = None,
+                 **options: object) -> None:
+        super().__init__(**options)
+        self.conic = check_solver_name(conic if conic_solver is None else conic_solver, tuple(CONIC_SOLVERS))
+        self.solver_options = dict(solver_options or {})
+
+    @property
+    def label(self) -> str:
+        return f"alternating[{self.conic}]"
+
+    def applies_to(self, problem: TRALProblem) -> str | None:
+        return conic_not_applicable(self.conic, problem.lam1, problem.lam2)
+
+    def guards(self, problem: TRALProblem) -> dict:
+        return {"conic_solver": self.conic, "solver_options": {**DEFAULT_OPTIONS[self.conic], **self.solver_options}}
+
+    def setup(self, problem: TRALProblem) -> None:
+        self._v_step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
+        self._u_step = u_step_problem(problem.data, problem.modality_sizes, problem.lam2)
+
+    def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
+        self._v_step.parameter.value = U
+        V_new = solve_conic(self._v_step, self.conic, **self.solver_options)
+        self._u_step.parameter.value = V_new
+        return V_new, solve_conic(self._u_step, self.conic, **self.solver_options)
+
+
+def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,
+          **options: object) -> SolverResult:
+    """``Alternating(**options).solve(problem, V0, U0)`` (see :class:`Alternating`)."""
+    return Alternating(**options).solve(problem, V0, U0)

@@ -22,6 +22,23 @@ DEFAULT_OPTIONS: dict[str, dict] = {
 }
 
 
+#: Conic solvers that accept only quadratic programs (no second-order cones).
+QP_ONLY = frozenset({"osqp"})
+
+
+def conic_not_applicable(name: str, lam1: float, lam2: float) -> str | None:
+    """Why the conic solver ``name`` cannot solve the TRAL steps at (λ1, λ2), or ``None``.
+
+    The V-step is a QP only when λ1 = λ2 = 0, the U-step when λ2 = 0 (docs/mathematics.md §6);
+    an alternating run needs both, so a QP-only solver applies only at λ1 = λ2 = 0. This is
+    the one place that rule is written.
+    """
+    if name in QP_ONLY and not (lam1 == 0 and lam2 == 0):
+        return (f"{name.upper()} solves quadratic programs only; with lam > 0 the TRAL steps are "
+                "second-order-cone programs")
+    return None
+
+
 def check_solver_name(solver: str, allowed: tuple[str, ...]) -> str:
     name = str(solver).lower()
     if name not in allowed:

@@ -21,20 +21,17 @@ verification suite's ``certify_*`` functions check them independently in the tes
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 
 from ..errors import DataError, SolverError
 from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
+from .base import Solver, StepInterrupted
 from .fast_gap import Gap, u_step_gap, v_step_gap
 from .fast_ustep import solve_u_step
 from .fast_vstep import StepResult, VStepState, solve_v_step
-from .init import resolve_start
-from .result import SolverResult, check_options
+from .result import SolverResult
 
 DEFAULT_TOL = 1e-6
 
@@ -71,114 +68,99 @@ def u_step(
     return solve_u_step(UStepDatafit.from_data(data, V), V, sizes, lam2, U0, rtol=rtol, max_iter=max_iter)
 
 
-def solve(
-    problem: TRALProblem,
-    *,
-    V0: np.ndarray | None = None,
-    U0: np.ndarray | None = None,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = 500,
-    time_limit: float | None = None,
-    inner_max_iter: int = 10_000,
-    keep_iterates: bool = False,
-    callback: Callable | None = None,
-    state: VStepState | None = None,
-) -> SolverResult:
+class Fast(Solver):
     """Alternate certified V- and U-steps until (V, U) is a certified partial optimum.
 
     Parameters
     ----------
-    problem : TRALProblem
-    V0, U0 : optional start (warm start); default Algorithm 1 steps 1–2 (least squares).
     tol : relative duality gap of both block steps at which to stop (default 1e-6).
-    max_iter : outer alternations.  time_limit : seconds.
     inner_max_iter : iteration limit of each block step.
     state : factorisations of G from an earlier fit on the same data (λ paths reuse it).
+    **options : the other shared options of :class:`~convexterrain.solvers.base.Solver`.
 
-    Returns
-    -------
-    SolverResult
-        ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds them. When
-        a block step hits ``inner_max_iter`` the loop stops with status
-        ``"inner_max_iter: ..."`` and the last certified point.
+    The result's ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds
+    them. When a block step hits ``inner_max_iter`` the loop stops with status
+    ``"inner_max_iter: ..."`` and the last certified point.
     """
-    check_options(tol, max_iter, time_limit)
-    if tol <= 0:
-        raise DataError(f"tol must be > 0 for the fast solver (it stops on a relative duality gap), got {tol!r}")
-    data, sizes, lam1, lam2 = problem.data, problem.modality_sizes, problem.lam1, problem.lam2
-    V, U = resolve_start(problem, V0, U0)
-    state = VStepState.build(data.gram, sizes) if state is None else state
-    history = [problem.objective(V, U)]
-    times: list[float] = []
-    iterates: list[tuple[np.ndarray, np.ndarray]] = []
-    start = time.perf_counter()
-    status, converged = "max_iter", False
-    vgap = ugap = Gap(float("inf"), history[0])
-    n_inner = {"v": 0, "u": 0}
-    for t in range(1, int(max_iter) + 1):
-        t0 = time.perf_counter()
-        F = history[-1]
+
+    name = "fast"
+    monotone = True
+    decrease_rtol = 1e-9
+    default_tol = DEFAULT_TOL
+    default_max_iter = 500
+
+    def __init__(self, *, inner_max_iter: int = 10_000, state: VStepState | None = None, **options: object) -> None:
+        super().__init__(**options)
+        self.inner_max_iter, self.state = inner_max_iter, state
+
+    def check(self) -> None:
+        super().check()
+        if self.tol <= 0:
+            raise DataError(f"tol must be > 0 for the fast solver (it stops on a relative duality gap), "
+                            f"got {self.tol!r}")
+
+    def setup(self, problem: TRALProblem) -> None:
+        self._state = VStepState.build(problem.data.gram, problem.modality_sizes) if self.state is None else self.state
+        # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
+        self._vgap = self._ugap = Gap(float("inf"), float("nan"))
+        self._n_inner = {"v": 0, "u": 0}
+
+    def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
+        data, sizes, lam1, lam2, tol = problem.data, problem.modality_sizes, problem.lam1, problem.lam2, self.tol
         rtol_abs = tol * max(1.0, abs(F))
         df_v = VStepDatafit.from_data(data, U)
-        vgap = v_step_gap(df_v, state.factor, V, U, sizes, lam1, lam2)
-        if vgap.gap > rtol_abs:
+        self._vgap = v_step_gap(df_v, self._state.factor, V, U, sizes, lam1, lam2)
+        if self._vgap.gap > rtol_abs:
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
             # measured, and to tol/2 once that is below tol.
-            inner = max(0.5 * tol, 0.1 * vgap.relative)
+            inner = max(0.5 * tol, 0.1 * self._vgap.relative)
             try:
-                res_v = solve_v_step(df_v, state, sizes, lam1, lam2, U, V, rtol=inner, max_iter=inner_max_iter)
+                res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
+                                     max_iter=self.inner_max_iter)
             except SolverError as exc:
-                status = f"inner_max_iter: {exc}"
-                break
-            V, n_inner["v"] = res_v.x, n_inner["v"] + res_v.n_iter
+                raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
+            V, self._n_inner["v"] = res_v.x, self._n_inner["v"] + res_v.n_iter
         df_u = UStepDatafit.from_data(data, V)
-        ugap = u_step_gap(df_u, V, U, sizes, lam2)
-        if ugap.gap > rtol_abs:
-            inner = max(0.5 * tol, 0.1 * ugap.relative)
+        self._ugap = u_step_gap(df_u, V, U, sizes, lam2)
+        if self._ugap.gap > rtol_abs:
+            inner = max(0.5 * tol, 0.1 * self._ugap.relative)
             try:
-                res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=inner_max_iter)
+                res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=self.inner_max_iter)
             except SolverError as exc:
-                status = f"inner_max_iter: {exc}"
-                break
-            U, ugap, n_inner["u"] = res_u.x, res_u.gap, n_inner["u"] + res_u.n_iter
-        f = problem.objective(V, U)
-        times.append(time.perf_counter() - t0)
-        history.append(f)
-        if keep_iterates:
-            iterates.append((V.copy(), U.copy()))
-        if callback is not None:
-            callback(t, V, U, f)
+                raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
+            U, self._ugap, self._n_inner["u"] = res_u.x, res_u.gap, self._n_inner["u"] + res_u.n_iter
+        return V, U
+
+    def stop(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, history: list[float]) -> bool:
         # Certified partial optimum: V optimal for this U and U optimal for this V.
-        vgap = v_step_gap(VStepDatafit.from_data(data, U), state.factor, V, U, sizes, lam1, lam2)
-        if vgap.gap <= tol * max(1.0, abs(f)) and ugap.gap <= tol * max(1.0, abs(f)):
-            status, converged = "converged", True
-            break
-        if time_limit is not None and time.perf_counter() - start >= time_limit:
-            status = "time_limit"
-            break
-    if not converged and status.startswith("inner_max_iter"):
-        history.append(problem.objective(V, U))
-        times.append(0.0)
-    F = history[-1]
-    certificate = {
-        "kind": "partial optimum (both block steps)",
-        "v_step_gap": vgap.gap,
-        "u_step_gap": ugap.gap,
-        "relative_v_step_gap": vgap.gap / max(1.0, abs(F)),
-        "relative_u_step_gap": ugap.gap / max(1.0, abs(F)),
-        "rtol": tol,
-    }
-    return SolverResult(
-        V=V, U=U, objective=F, history=history, times=times, n_iter=len(times), converged=converged,
-        status=status, solver="fast",
-        guards={"tol": tol, "inner_max_iter": inner_max_iter, "inner_iterations": n_inner,
-                "gram": "eigh (singular)" if state.factor.singular else "cholesky"},
-        iterates=iterates, certificate=certificate,
-    )
+        f = history[-1]
+        self._vgap = v_step_gap(VStepDatafit.from_data(problem.data, U), self._state.factor, V, U,
+                                problem.modality_sizes, problem.lam1, problem.lam2)
+        return self._vgap.gap <= self.tol * max(1.0, abs(f)) and self._ugap.gap <= self.tol * max(1.0, abs(f))
+
+    def finish(self, problem: TRALProblem, result: SolverResult) -> SolverResult:
+        F = result.objective
+        result.certificate = {
+            "kind": "partial optimum (both block steps)",
+            "v_step_gap": self._vgap.gap,
+            "u_step_gap": self._ugap.gap,
+            "relative_v_step_gap": self._vgap.gap / max(1.0, abs(F)),
+            "relative_u_step_gap": self._ugap.gap / max(1.0, abs(F)),
+            "rtol": self.tol,
+        }
+        result.guards = {"tol": self.tol, "inner_max_iter": self.inner_max_iter, "inner_iterations": self._n_inner,
+                         "gram": "eigh (singular)" if self._state.factor.singular else "cholesky"}
+        return result
+
+
+def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,
+          **options: object) -> SolverResult:
+    """``Fast(**options).solve(problem, V0, U0)`` (see :class:`Fast`)."""
+    return Fast(**options).solve(problem, V0, U0)
 
 
 __all__ = [
-    "DEFAULT_TOL", "UStepDatafit", "VStepDatafit", "VStepState", "representation_step", "solve", "u_step",
+    "DEFAULT_TOL", "Fast", "UStepDatafit", "VStepDatafit", "VStepState", "representation_step", "solve", "u_step",
     "u_step_gap", "v_step", "v_step_gap",
 ]

@@ -6,7 +6,6 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import DataError
-from ..tral.groups import group_sq_norms
 
 # Relative pivot size below which a Cholesky factor is treated as singular. A singular
 # PSD matrix often factors without error in floating point, with a tiny pivot, and the
@@ -84,23 +83,3 @@ def solve_psd(K: np.ndarray, B: np.ndarray, rcond: float = PSD_RCOND) -> np.ndar
     keep = w > max(w.max(initial=0.0), 0.0) * rcond
     Y = Q[:, keep] @ ((Q[:, keep].T @ Bs) / (w[keep][:, None] if B.ndim == 2 else w[keep]))
     return Y * (scale[:, None] if B.ndim == 2 else scale)
-
-
-def smoothed_inverse_weights(sq_norms: np.ndarray, eps: float) -> np.ndarray:
-    """``1 / (2 sqrt(‖a‖² + ε²))``: the IRLS weight of a block with the smoothing of docs/mathematics.md §5.
-
-    With ε > 0 the weight stays finite at zero blocks; the majorised function is then the
-    smoothed norm ``sqrt(‖a‖² + ε²)``, which exceeds ``‖a‖`` by at most ε per block.
-    """
-    return 0.5 / np.sqrt(sq_norms + eps * eps)
-
-
-def r_weights(V: np.ndarray, modality_sizes: tuple[int, ...], eps: float) -> np.ndarray:
-    """Diagonals of D_1..D_c as a (d, c) array: row g_j of column i is 1/(2‖v_i^j‖) smoothed."""
-    return np.repeat(smoothed_inverse_weights(group_sq_norms(V, modality_sizes), eps), modality_sizes, axis=0)
-
-
-def a_weights(V: np.ndarray, U: np.ndarray, modality_sizes: tuple[int, ...], eps: float) -> np.ndarray:
-    """Diagonal of D̂ as a (d,) vector: rows g_j are 1/(2‖V^jU‖_F) smoothed."""
-    sq = group_sq_norms(V @ U, modality_sizes).sum(axis=1)
-    return np.repeat(smoothed_inverse_weights(sq, eps), modality_sizes)

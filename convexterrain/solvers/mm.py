@@ -30,24 +30,19 @@ minimum-norm fallback of :func:`~convexterrain.solvers.linalg.solve_psd`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 import scipy.linalg
 
 from ..tral.problem import TRALProblem
-from .init import resolve_start
+from .base import Solver
 from .linalg import (
     DENSE_MEMORY_BUDGET,
     PSD_RCOND,
-    a_weights,
     check_dense_budget,
     check_guards,
-    r_weights,
     solve_psd,
 )
-from .result import SolverResult, iterate
-from .screening import joint_is_zero, zero_result
+from .result import SolverResult
 
 # Above this many unknowns (d·c) the V-step uses preconditioned conjugate gradients instead
 # of a dense dc × dc Cholesky: at d = 500, c = 5 the dense factorisation is ~5 Gflop per
@@ -59,14 +54,13 @@ PCG_MAX_ITER = 500
 
 def _v_step_weights(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
     """λ1 D_i stacked as a (d, c) array and λ2 D̂ as a (d,) vector (zeros when the λ is 0)."""
-    sizes = problem.modality_sizes
     d, c, _ = problem.shape
     w = np.zeros((d, c))
     if problem.lam1 > 0:
-        w = problem.lam1 * r_weights(V, sizes, eps)
+        w = problem.lam1 * problem.r_norm.irls_weights(V, eps)
     w_hat = np.zeros(d)
     if problem.lam2 > 0:
-        w_hat = problem.lam2 * a_weights(V, U, sizes, eps)
+        w_hat = problem.lam2 * problem.a_norm.irls_weights(V, U, eps)
     return w, w_hat
 
 
@@ -169,71 +163,60 @@ def mm_v_update(
 
 def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, *, ridge: float = 0.0) -> np.ndarray:
     """One majorise–minimise U-step (V fixed): ``(VᵀGV + λ2 VᵀD̂V + ρI) U = VᵀXᵀY + ρU_t``."""
-    data, sizes = problem.data, problem.modality_sizes
+    data = problem.data
     K = V.T @ data.gram @ V
     rhs = V.T @ data.xty
     if problem.lam2 > 0:
-        K = K + problem.lam2 * (V.T * a_weights(V, U, sizes, eps)) @ V
+        K = K + problem.lam2 * (V.T * problem.a_norm.irls_weights(V, U, eps)) @ V
     if ridge > 0:
         K, rhs = K + ridge * np.eye(K.shape[0]), rhs + ridge * U
     return solve_psd(K, rhs)
 
 
-def solve(
-    problem: TRALProblem,
-    *,
-    V0: np.ndarray | None = None,
-    U0: np.ndarray | None = None,
-    tol: float = 1e-8,
-    max_iter: int = 500,
-    time_limit: float | None = None,
-    eps: float = 1e-8,
-    linear_solver: str = "auto",
-    ridge: float = 0.0,
-    memory_budget: float = DENSE_MEMORY_BUDGET,
-    keep_iterates: bool = False,
-    callback: Callable | None = None,
-) -> SolverResult:
+class MM(Solver):
     """Alternate one MM V-step and one MM U-step until the relative change of F ≤ ``tol``.
 
     Parameters
     ----------
-    problem : TRALProblem
-    V0, U0 : optional start; default Algorithm 1 steps 1–2 (least squares).
-    tol, max_iter, time_limit : stopping rule (see :func:`convexterrain.solvers.result.iterate`).
     eps : smoothing ε of the block weights (reported in ``guards``).
     linear_solver : how the V-step system is solved, see :func:`mm_v_update`.
     ridge : proximal ridge ρ ≥ 0 of both steps (module docstring; reported in ``guards``).
     memory_budget : bytes allowed for the dense V-step system; above it a ``DataError``
         points to ``linear_solver="pcg"``.
+    **options : the shared options of :class:`~convexterrain.solvers.base.Solver`.
     """
-    check_guards(eps, ridge)
-    if linear_solver not in ("auto", "dense", "pcg"):
-        raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
-    V, U = resolve_start(problem, V0, U0)
 
-    def step(V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        V_new = mm_v_update(problem, V, U, eps, linear_solver, ridge=ridge, memory_budget=memory_budget)
-        return V_new, mm_u_update(problem, V_new, U, eps, ridge=ridge)
+    name = "mm"
+    monotone = True
+    # MM steps decrease F_ε; F itself may rise by the smoothing, ≤ ε·(λ1 c m + λ2 m)
+    # absolute (ε = 1e-8 by default): covered by 1e-10 relative on problems with F ≥ 1.
+    decrease_rtol = 1e-10
+    screens_zero = True  # exact zeros, which IRLS would only approach (screening.py)
+    default_max_iter = 500
 
-    d, c, _ = problem.shape
-    guards = {"eps": eps, "linear_solver": linear_solver, "ridge": ridge, "psd_rcond": PSD_RCOND,
-              "memory_budget": memory_budget}
-    if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
-        guards.update(pcg_rtol=PCG_RTOL, pcg_max_iter=PCG_MAX_ITER)
+    def __init__(self, *, eps: float = 1e-8, linear_solver: str = "auto", ridge: float = 0.0,
+                 memory_budget: float = DENSE_MEMORY_BUDGET, **options: object) -> None:
+        super().__init__(**options)
+        check_guards(eps, ridge)
+        if linear_solver not in ("auto", "dense", "pcg"):
+            raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
+        self.eps, self.linear_solver, self.ridge, self.memory_budget = eps, linear_solver, ridge, memory_budget
 
-    if joint_is_zero(problem):  # exact zeros, which IRLS would only approach (screening.py)
-        return zero_result(problem, V, U, "mm", guards)
-    return iterate(
-        problem,
-        step,
-        V,
-        U,
-        solver="mm",
-        tol=tol,
-        max_iter=max_iter,
-        time_limit=time_limit,
-        guards=guards,
-        keep_iterates=keep_iterates,
-        callback=callback,
-    )
+    def guards(self, problem: TRALProblem) -> dict:
+        d, c, _ = problem.shape
+        guards = {"eps": self.eps, "linear_solver": self.linear_solver, "ridge": self.ridge, "psd_rcond": PSD_RCOND,
+                  "memory_budget": self.memory_budget}
+        if self.linear_solver == "pcg" or (self.linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
+            guards.update(pcg_rtol=PCG_RTOL, pcg_max_iter=PCG_MAX_ITER)
+        return guards
+
+    def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
+        V_new = mm_v_update(problem, V, U, self.eps, self.linear_solver, ridge=self.ridge,
+                            memory_budget=self.memory_budget)
+        return V_new, mm_u_update(problem, V_new, U, self.eps, ridge=self.ridge)
+
+
+def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,
+          **options: object) -> SolverResult:
+    """``MM(**options).solve(problem, V0, U0)`` (see :class:`MM`)."""
+    return MM(**options).solve(problem, V0, U0)

@@ -7,28 +7,24 @@ printed steps computable is marked ``READING`` where it is made. Nothing else is
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from ..tral.problem import TRALProblem
-from .init import resolve_start
+from .base import Solver
 from .linalg import (
     DENSE_MEMORY_BUDGET,
     PSD_RCOND,
-    a_weights,
     check_dense_budget,
     check_guards,
-    r_weights,
     solve_psd,
 )
-from .result import SolverResult, iterate
+from .result import SolverResult
 
 
 def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float,
                    memory_budget: float = DENSE_MEMORY_BUDGET) -> np.ndarray:
     """Step 4, 5 and 7: ``v_i = (XXᵀ + λ1 D_i + λ2 D̂)⁻¹ X z_iᵀ`` for each class i (Eq. 8)."""
-    data, sizes = problem.data, problem.modality_sizes
+    data = problem.data
     check_dense_budget(data.d, "Eq. (8) of the paper solver", memory_budget,
                        "the printed algorithm inverts a d x d matrix; use solver='mm' with linear_solver='pcg'")
     G = data.gram
@@ -38,9 +34,9 @@ def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: floa
     # correspond to Eq. (2) at all.
     # READING (zero blocks): 1/(2‖·‖) is infinite at a zero block; the same smoothing
     # sqrt(‖·‖² + ε²) as the `mm` solver is used, reported in `guards`.
-    d_v = r_weights(V, sizes, eps)  # (d, c)
+    d_v = problem.r_norm.irls_weights(V, eps)  # (d, c)
     # Step 5: D̂ = blockdiag_j(I_{d_j} / (2‖V^j(t) U(t)‖_F)).
-    d_hat = a_weights(V, U, sizes, eps)  # (d,)
+    d_hat = problem.a_norm.irls_weights(V, U, eps)  # (d,)
     V_new = np.empty_like(V)
     for i in range(V.shape[1]):
         # Step 7 / Eq. (8) as printed: the behaviour loss ‖XVU − Y‖² and the A-norm's
@@ -61,55 +57,39 @@ def paper_u_update(problem: TRALProblem, V: np.ndarray) -> np.ndarray:
     return solve_psd(K, V.T @ data.xty)
 
 
-def solve(
-    problem: TRALProblem,
-    *,
-    V0: np.ndarray | None = None,
-    U0: np.ndarray | None = None,
-    tol: float = 1e-8,
-    max_iter: int = 200,
-    time_limit: float | None = None,
-    eps: float = 1e-8,
-    memory_budget: float = DENSE_MEMORY_BUDGET,
-    keep_iterates: bool = False,
-    callback: Callable | None = None,
-) -> SolverResult:
-    """Run Algorithm 1 as printed.
+class Paper(Solver):
+    """Algorithm 1 as printed; its ``history`` is F of Eq. (4), which this algorithm may increase.
 
     Parameters
     ----------
-    problem : TRALProblem
-    V0, U0 : optional start; default Algorithm 1 steps 1–2 (least squares).
-    tol : relative change of F to stop ("while not converge", step 3: the paper gives no
-        test; READING: the same relative-change rule as every solver here).
-    max_iter, time_limit : iteration and wall-time limits.
     eps : smoothing of the block weights at zero blocks (> 0).
     memory_budget : bytes allowed for the d × d system of Eq. (8).
-
-    Returns
-    -------
-    SolverResult
-        Its ``history`` is F of Eq. (4), which this algorithm may increase.
+    **options : the shared options of :class:`~convexterrain.solvers.base.Solver`. ``tol``
+        is the relative change of F to stop ("while not converge", step 3: the paper gives
+        no test; READING: the same relative-change rule as every solver here).
     """
-    check_guards(eps)
-    V, U = resolve_start(problem, V0, U0)
 
-    def step(V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        V_new = paper_v_update(problem, V, U, eps, memory_budget)
+    name = "paper"
+    monotone = False  # Theorem 1 claims it; docs/mathematics.md §4 shows why it does not hold
+    decrease_rtol = 1e-10
+    default_max_iter = 200
+
+    def __init__(self, *, eps: float = 1e-8, memory_budget: float = DENSE_MEMORY_BUDGET, **options: object) -> None:
+        super().__init__(**options)
+        check_guards(eps)
+        self.eps, self.memory_budget = eps, memory_budget
+
+    def guards(self, problem: TRALProblem) -> dict:
+        return {"eps": self.eps, "psd_rcond": PSD_RCOND, "memory_budget": self.memory_budget}
+
+    def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
+        V_new = paper_v_update(problem, V, U, self.eps, self.memory_budget)
         # READING: step 8 uses the V just computed in step 7 (Gauss–Seidel order, as the
         # proof's Eq. (12) with V(t+1) implies).
         return V_new, paper_u_update(problem, V_new)
 
-    return iterate(
-        problem,
-        step,
-        V,
-        U,
-        solver="paper",
-        tol=tol,
-        max_iter=max_iter,
-        time_limit=time_limit,
-        guards={"eps": eps, "psd_rcond": PSD_RCOND, "memory_budget": memory_budget},
-        keep_iterates=keep_iterates,
-        callback=callback,
-    )
+
+def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,
+          **options: object) -> SolverResult:
+    """``Paper(**options).solve(problem, V0, U0)`` (see :class:`Paper`)."""
+    return Paper(**options).solve(problem, V0, U0)

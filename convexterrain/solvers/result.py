@@ -1,15 +1,12 @@
-"""The result type every TRAL solver returns, and the shared outer iteration loop."""
+"""The result type every TRAL solver returns (the loop that fills it is :class:`.base.Solver`)."""
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import DataError
-from ..tral.problem import TRALProblem
 
 
 @dataclass
@@ -62,9 +59,6 @@ def relative_steps(history: object) -> np.ndarray:
     return (h[1:] - h[:-1]) / np.maximum(1.0, np.abs(h[:-1]))
 
 
-Step = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-
-
 def check_options(tol: float, max_iter: int, time_limit: float | None) -> None:
     if not (np.isfinite(tol) and tol >= 0):
         raise DataError(f"tol must be a finite number >= 0, got {tol!r}")
@@ -72,61 +66,3 @@ def check_options(tol: float, max_iter: int, time_limit: float | None) -> None:
         raise DataError(f"max_iter must be an integer >= 0, got {max_iter!r}")
     if time_limit is not None and not time_limit > 0:
         raise DataError(f"time_limit must be > 0 seconds or None, got {time_limit!r}")
-
-
-def iterate(
-    problem: TRALProblem,
-    step: Step,
-    V0: np.ndarray,
-    U0: np.ndarray,
-    *,
-    solver: str,
-    tol: float,
-    max_iter: int,
-    time_limit: float | None,
-    guards: dict,
-    keep_iterates: bool = False,
-    callback: Callable[[int, np.ndarray, np.ndarray, float], None] | None = None,
-) -> SolverResult:
-    """Run ``(V, U) ← step(V, U)`` until the relative change of F is at most ``tol``.
-
-    Stopping rule: ``|F_t − F_{t−1}| <= tol · max(1, |F_{t−1}|)``. The same rule for every
-    solver, so their histories are comparable. F is always evaluated by
-    ``problem.objective`` (Eq. 4).
-    """
-    check_options(tol, max_iter, time_limit)
-    V, U = V0, U0
-    history = [problem.objective(V, U)]
-    times: list[float] = []
-    iterates: list[tuple[np.ndarray, np.ndarray]] = []
-    status, converged = "max_iter", False
-    start = time.perf_counter()
-    for t in range(1, int(max_iter) + 1):
-        t0 = time.perf_counter()
-        V, U = step(V, U)
-        f = problem.objective(V, U)
-        times.append(time.perf_counter() - t0)
-        history.append(f)
-        if keep_iterates:
-            iterates.append((V.copy(), U.copy()))
-        if callback is not None:
-            callback(t, V, U, f)
-        if abs(history[-1] - history[-2]) <= tol * max(1.0, abs(history[-2])):
-            status, converged = "converged", True
-            break
-        if time_limit is not None and time.perf_counter() - start >= time_limit:
-            status = "time_limit"
-            break
-    return SolverResult(
-        V=V,
-        U=U,
-        objective=history[-1],
-        history=history,
-        times=times,
-        n_iter=len(times),
-        converged=converged,
-        status=status,
-        solver=solver,
-        guards=dict(guards),
-        iterates=iterates,
-    )

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from ..tral.groups import group_sq_norms
+from ..tral.penalties import ANorm, RNorm
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .result import SolverResult
@@ -37,13 +37,15 @@ SCREEN_RTOL = 1e-12
 
 
 def lam1_max(B: np.ndarray, modality_sizes: tuple[int, ...]) -> float:
-    """max_{i,j} 2‖B[g_j, i]‖: λ1 at and above which V = 0 minimises the step with gradient −2B at 0."""
-    return 2.0 * float(np.sqrt(group_sq_norms(B, modality_sizes).max()))
+    """max_{i,j} 2‖B[g_j, i]‖: λ1 at and above which V = 0 minimises the step with gradient −2B at 0.
+
+    That is the R-norm's dual norm of ∇q(0) = −2B (:meth:`RNorm.dual_norm`)."""
+    return 2.0 * RNorm(modality_sizes).dual_norm(B)
 
 
 def lam2_max(data: LeastSquaresData, modality_sizes: tuple[int, ...]) -> float:
     """max_j 2‖(XᵀY)[g_j, :]‖_F: λ2 at and above which W = VU = 0 minimises the behaviour bracket."""
-    return 2.0 * float(np.sqrt(group_sq_norms(data.xty, modality_sizes).sum(axis=1).max()))
+    return 2.0 * ANorm(modality_sizes).dual_norm(data.xty)
 
 
 def v_step_is_zero(problem: TRALProblem, U: np.ndarray | None) -> bool:

@@ -2,8 +2,8 @@
 
 from .conic import ConicStep, representation_problem, u_step_problem, v_step_problem
 from .groups import modality_slices
-from .norms import ANorm, RNorm, ball_constrained_lstsq
 from .objective import ObjectiveTerms, objective_terms, tral_objective, tral_objective_terms
+from .penalties import ANorm, RNorm, ball_constrained_lstsq
 from .problem import TRALProblem
 from .stats import LeastSquaresData
 

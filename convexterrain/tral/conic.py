@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from .groups import modality_slices
+from .penalties import ANorm, RNorm
 from .stats import LeastSquaresData
 
 
@@ -32,22 +32,12 @@ class ConicStep:
     parameter: cp.Parameter | None = None
 
 
-def _r_norm_expr(V: cp.Expression, sizes: Sequence[int]) -> cp.Expression:
-    # Σ_i Σ_j ‖V[g_j, i]‖₂ (Eq. 2): one column-wise norm per modality block.
-    return cp.sum(cp.hstack([cp.sum(cp.norm(V[g, :], 2, axis=0)) for g in modality_slices(sizes)]))
-
-
-def _a_norm_expr(W: cp.Expression, sizes: Sequence[int]) -> cp.Expression:
-    # Σ_j ‖W[g_j, :]‖_F with W = VU (Eq. 5).
-    return cp.sum(cp.hstack([cp.norm(W[g, :], "fro") for g in modality_slices(sizes)]))
-
-
 def representation_problem(data: LeastSquaresData, modality_sizes: Sequence[int], lam1: float) -> ConicStep:
     """Eq. (1) (``lam1 == 0``, a least-squares QP) or Eq. (3): min ‖XV − Z‖² + λ1 ‖V‖_R."""
     V = cp.Variable((data.d, data.c), name="V")
     obj = cp.sum_squares(data.A @ V - data.Bz) + data.cz
     if lam1 > 0:
-        obj = obj + lam1 * _r_norm_expr(V, modality_sizes)
+        obj = obj + RNorm(tuple(modality_sizes), lam1).cvxpy(V)
     return ConicStep(cp.Problem(cp.Minimize(obj)), V)
 
 
@@ -62,9 +52,9 @@ def v_step_problem(
     AV = data.A @ V
     obj = cp.sum_squares(AV - data.Bz) + cp.sum_squares(AV @ Up - data.By) + (data.cz + data.cy)
     if lam1 > 0:
-        obj = obj + lam1 * _r_norm_expr(V, modality_sizes)
+        obj = obj + RNorm(tuple(modality_sizes), lam1).cvxpy(V)
     if lam2 > 0:
-        obj = obj + lam2 * _a_norm_expr(V @ Up, modality_sizes)
+        obj = obj + ANorm(tuple(modality_sizes), lam2).cvxpy(V @ Up)
     return ConicStep(cp.Problem(cp.Minimize(obj)), V, Up)
 
 
@@ -83,5 +73,5 @@ def u_step_problem(
     # A @ Vp is parameter-affine, U parameter-free: DPP-compliant.
     obj = cp.sum_squares(data.A @ Vp @ U - data.By) + data.cy
     if lam2 > 0:
-        obj = obj + lam2 * _a_norm_expr(Vp @ U, modality_sizes)
+        obj = obj + ANorm(tuple(modality_sizes), lam2).cvxpy(Vp @ U)
     return ConicStep(cp.Problem(cp.Minimize(obj)), U, Vp)

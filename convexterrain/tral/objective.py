@@ -15,7 +15,7 @@ import numpy as np
 
 from .._validation import as_float_matrix, check_modality_sizes
 from ..errors import DataError
-from .norms import ANorm, RNorm
+from .penalties import ANorm, RNorm
 from .stats import LeastSquaresData
 
 
@@ -46,7 +46,7 @@ def objective_terms(
     AV = data.A @ V
     rep = float(np.sum((AV - data.Bz) ** 2) + data.cz)
     beh = float(np.sum((AV @ U - data.By) ** 2) + data.cy)
-    return ObjectiveTerms(rep, beh, RNorm(sizes).value(V), ANorm(sizes).value(V, U), float(lam1), float(lam2))
+    return ObjectiveTerms(rep, beh, RNorm(sizes).norm(V), ANorm(sizes).norm(V, U), float(lam1), float(lam2))
 
 
 def check_lambdas(lam1: float, lam2: float | None = None) -> None:

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_modality_sizes
-from .norms import ANorm, RNorm
 from .objective import ObjectiveTerms, check_lambdas, objective_terms
+from .penalties import ANorm, RNorm
 from .stats import LeastSquaresData
 
 
@@ -56,11 +56,13 @@ class TRALProblem:
 
     @property
     def r_norm(self) -> RNorm:
-        return RNorm(self.modality_sizes)
+        """The penalty λ1 ‖V‖_R (Eq. 2)."""
+        return RNorm(self.modality_sizes, self.lam1)
 
     @property
     def a_norm(self) -> ANorm:
-        return ANorm(self.modality_sizes)
+        """The penalty λ2 ‖VU‖_A (Eq. 5)."""
+        return ANorm(self.modality_sizes, self.lam2)
 
     def terms(self, V: np.ndarray, U: np.ndarray) -> ObjectiveTerms:
         return objective_terms(V, U, self.data, self.modality_sizes, self.lam1, self.lam2)

@@ -7,15 +7,16 @@ machine precision (safeguarded Newton on a concave function), so these maps are 
 up to rounding and return exact zeros where the norm's subdifferential at 0 contains the
 point (the threshold tests are the closed-form optimality conditions, not a tolerance).
 
-Used by the ``fast`` solver (:mod:`convexterrain.solvers.fast`); the R- and A-norm
-classes of :mod:`.norms` keep their own values and subgradients.
+Used by the ``fast`` solver (:mod:`convexterrain.solvers.fast`). The closed-form pieces
+(block soft-thresholding, the dual-ball projection) are the penalty objects' own
+(:mod:`.penalties`); what is here is what needs the secular equation.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .groups import group_sq_norms
+from .penalties import ANorm, RNorm
 
 _NEWTON_ITER = 100
 
@@ -120,18 +121,13 @@ def prox_a_rotated(Yt: np.ndarray, s: np.ndarray, rho: float) -> np.ndarray:
 
 
 def prox_r(V: np.ndarray, sizes: tuple[int, ...], step: float) -> np.ndarray:
-    """Prox of ``step · ‖·‖_R`` (block soft-thresholding of every (modality, class) block)."""
-    norms = np.repeat(np.sqrt(group_sq_norms(V, sizes)), sizes, axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(norms > step, 1.0 - step / norms, 0.0)
-    return scale * V
+    """Prox of ``step · ‖·‖_R``: :meth:`RNorm.prox` (block soft-thresholding)."""
+    return RNorm(sizes).prox(V, step)
 
 
 def project_frobenius_balls(Gam: np.ndarray, sizes: tuple[int, ...], radius: float) -> np.ndarray:
-    """Project each row block Γ_j onto the Frobenius ball of the given radius."""
-    norms = np.repeat(np.sqrt(group_sq_norms(Gam, sizes).sum(axis=1)), sizes)[:, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(norms > radius, Gam * (radius / norms), Gam)
+    """Project each row block Γ_j onto the Frobenius ball of the given radius: :meth:`ANorm.project_dual_ball`."""
+    return ANorm(sizes).project_dual_ball(Gam, radius)
 
 
 def prox_r_plus_a(

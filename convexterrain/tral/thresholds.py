@@ -21,12 +21,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import as_float_matrix, as_one_hot, check_modality_sizes
-from .groups import group_sq_norms
+from .penalties import RNorm
 
 
 def modality_thresholds_from_xtz(xtz: np.ndarray, modality_sizes: Sequence[int]) -> np.ndarray:
     """λ_j = 2 max_i ‖(XᵀZ)[g_j, i]‖ for every modality j, from the sufficient statistic XᵀZ."""
-    return 2.0 * np.sqrt(group_sq_norms(np.asarray(xtz, dtype=float), tuple(modality_sizes))).max(axis=1)
+    # Per modality, the R-norm's dual norm restricted to that modality's blocks (penalties.RNorm).
+    return 2.0 * RNorm(tuple(modality_sizes)).block_norms(np.asarray(xtz, dtype=float)).max(axis=1)
 
 
 def modality_thresholds(X: object, Z: object, modality_sizes: Sequence[int]) -> np.ndarray:

@@ -9,10 +9,11 @@ Two levels, because they mean different things:
   different objective values are a *finding*, reported side by side with the distance
   between iterates and each final point's partial-optimality certificate.
 
-Solver names: ``paper``, ``mm``, ``alternating`` (= ``alternating[clarabel]``),
-``alternating[scs]``, ``alternating[osqp]`` (only where every step is a QP, λ1 = λ2 = 0)
-and ``fast``. A solver that raises ``NotImplementedError`` is reported "not available";
-one that does not apply (OSQP on a cone program) "not applicable"; neither fails the check.
+Solvers are :class:`~convexterrain.solvers.base.Solver` objects or their shorthands
+(``paper``, ``mm``, ``alternating`` = ``alternating[clarabel]``, ``alternating[scs]``,
+``alternating[osqp]``, ``fast``; :func:`~convexterrain.solvers.make_solver`). A solver that
+raises ``NotImplementedError`` is reported "not available"; one whose ``applies_to``
+refuses the problem (OSQP on a cone program) "not applicable"; neither fails the check.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SolverError
-from ..solvers import solve
-from ..solvers.conic_solve import solve_conic
+from ..solvers import Solver, make_solver
+from ..solvers.conic_solve import conic_not_applicable, solve_conic
 from ..solvers.steps import mm_v_step
 from ..tral.conic import v_step_problem
 from ..tral.problem import TRALProblem
@@ -34,29 +35,18 @@ from .partial import certify_partial_problem
 from .reports import Report, fmt
 
 
-def parse_solver(spec: str) -> tuple[str, dict]:
-    """``"alternating[scs]"`` → ``("alternating", {"conic_solver": "scs"})``."""
-    if "[" in spec and spec.endswith("]"):
-        base, inner = spec[:-1].split("[", 1)
-        return base, ({"conic_solver": inner} if base == "alternating" else {})
-    return spec, {}
+def run_solver(problem: TRALProblem, spec: str | Solver, **options: object) -> tuple[str, object]:
+    """Run one solver (a shorthand or a :class:`~convexterrain.solvers.base.Solver`);
+    return (status, SolverResult or message). Never raises for solver trouble.
 
-
-_OSQP_NOT_APPLICABLE = "OSQP solves quadratic programs only; with lam > 0 the TRAL steps are cone programs"
-
-
-def _osqp_applies(problem: TRALProblem) -> bool:
-    # The V-step is a QP only when λ1 = λ2 = 0, the U-step when λ2 = 0 (docs/mathematics.md §6).
-    return problem.lam1 == 0 and problem.lam2 == 0
-
-
-def run_solver(problem: TRALProblem, spec: str, **options: object) -> tuple[str, object]:
-    """Run one solver; return (status, SolverResult or message). Never raises for solver trouble."""
-    base, opts = parse_solver(spec)
-    if opts.get("conic_solver") == "osqp" and not _osqp_applies(problem):
-        return "not applicable", _OSQP_NOT_APPLICABLE
+    Whether the solver applies to ``problem`` is the solver's own capability (``applies_to``).
+    """
+    solver = make_solver(spec, **options)
+    reason = solver.applies_to(problem)
+    if reason is not None:
+        return "not applicable", reason
     try:
-        return "ok", solve(problem, base, **{**opts, **options})
+        return "ok", solver.solve(problem)
     except NotImplementedError as exc:
         return "not available", str(exc)
     except SolverError as exc:
@@ -93,8 +83,9 @@ def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequenc
     cert = certifier or VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
     out = []
     for name in step_solvers:
-        if name == "osqp" and not _osqp_applies(problem):
-            out.append({"solver": name, "status": "not applicable", "message": _OSQP_NOT_APPLICABLE})
+        reason = None if name == "mm" else conic_not_applicable(name, problem.lam1, problem.lam2)
+        if reason is not None:
+            out.append({"solver": name, "status": "not applicable", "message": reason})
             continue
         t0 = time.perf_counter()
         try:

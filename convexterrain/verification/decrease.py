@@ -15,21 +15,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..solvers import SOLVERS, Solver, make_solver
 from ..solvers.result import relative_steps
 from .reports import Report, fmt
 
 DEFAULT_RTOL = 1e-9
 
-# Tolerance per solver family, and whether the solver claims monotone decrease.
-# mm: MM steps decrease F_ε; F itself may rise by the smoothing, ≤ ε·(λ1 c m + λ2 m)
-# absolute (ε = 1e-8 by default): covered by 1e-10 relative on problems with F ≥ 1.
-SOLVER_RTOL = {"mm": 1e-10, "alternating": 1e-7, "paper": 1e-10}
-MONOTONE_CLAIMED = {"mm": True, "alternating": True, "paper": False}
+# Tolerance per registered solver, and whether it claims monotone decrease: read from the
+# solver classes (their ``decrease_rtol`` and ``monotone`` capabilities), never kept here.
+SOLVER_RTOL = {name: cls.decrease_rtol for name, cls in SOLVERS.items()}
+MONOTONE_CLAIMED = {name: cls.monotone for name, cls in SOLVERS.items()}
 
 
 def family(solver: str) -> str:
     """``"alternating[clarabel]"`` → ``"alternating"``."""
     return solver.split("[", 1)[0]
+
+
+def decrease_facts(solver: str | Solver) -> tuple[bool, float]:
+    """(claims monotone decrease, tolerance of the claim) of a solver or its shorthand."""
+    s = solver if isinstance(solver, Solver) else make_solver(solver)
+    return s.monotone, s.decrease_rtol
 
 
 @dataclass

@@ -11,7 +11,7 @@ built here split N = −∇q(V) into a feasible Aₛ + ΓUᵀ:
 
 * Γ_j = λ2 V^jU/‖V^jU‖_F where V^jU is (numerically) non-zero; at a zero block the
   Γ_j in the λ2-ball that fits the block of N best in Frobenius norm
-  (:func:`~convexterrain.tral.norms.ball_constrained_lstsq`, exact);
+  (:meth:`~convexterrain.tral.penalties.ANorm.fit_zero_block`, exact);
 * Aₛ per (modality, class) block: either the remainder N − ΓUᵀ clipped to norm λ1
   (``"clip"``) or the subgradient direction λ1 v/‖v‖ at non-zero blocks and the clipped
   remainder at zero blocks (``"direction"``).
@@ -20,6 +20,8 @@ U-step (V fixed). λ2 Σ_j ‖V^jU‖_F ≥ ⟨VᵀΓ, U⟩ for ‖Γ_j‖_F ≤
 
 What counts as a "zero" block is a heuristic threshold; every candidate is feasible
 whatever the threshold, so the certificates try several and keep the smallest bound.
+Every per-block formula (directions, clipping to the dual balls, the zero-block fit) is
+the penalty objects' own (:mod:`convexterrain.tral.penalties`).
 
 Feasibility in floating point: a block rescaled to norm λ has computed norm λ(1 ± a few u),
 so every block is shrunk by the factor ``SHRINK = 1 − 16u``, which makes the stored parts
@@ -33,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..tral.groups import modality_slices
-from ..tral.norms import ball_constrained_lstsq
+from ..tral.penalties import ANorm, RNorm
 
 SHRINK = 1.0 - 16.0 * float(np.finfo(float).eps)
 
@@ -47,13 +49,6 @@ class VDual:
     S: np.ndarray  # (d, c)
     variant: str
     threshold: float
-
-
-def _clip(x: np.ndarray, radius: float) -> np.ndarray:
-    nrm = float(np.linalg.norm(x))
-    if radius <= 0:
-        return np.zeros_like(x)
-    return x if nrm <= radius else x * (radius / nrm)
 
 
 def v_step_dual(
@@ -81,34 +76,24 @@ def v_step_dual(
     r = U.shape[1]
     thr = 0.0 if exact_subgradient else float(threshold)
     use_dir = exact_subgradient or variant == "direction"
-    A_part = np.zeros((d, c))
+    rn, an = RNorm(tuple(sizes), lam1), ANorm(tuple(sizes), lam2)
+    # λ1 v/‖v‖ at the blocks that carry a direction (those above the threshold).
+    fixed = lam1 * rn.subgradient(V, thr) if lam1 > 0 and use_dir else np.zeros((d, c))
     Gamma = np.zeros((d, r))
-    for g in modality_slices(sizes):
-        Vj = V[g]
-        vnorms = np.linalg.norm(Vj, axis=0)
-        nz_cols = vnorms > thr
-        fixed = np.zeros_like(Vj)
-        if lam1 > 0 and use_dir:
-            fixed[:, nz_cols] = lam1 * Vj[:, nz_cols] / vnorms[nz_cols]
-        if lam2 > 0:
-            Wj = Vj @ U
-            wn = float(np.linalg.norm(Wj))
-            if wn > thr:
-                Gamma[g] = lam2 * Wj / wn
-            else:
+    if lam2 > 0:
+        Gamma = lam2 * an.gammas(V, U, thr)
+        for j, g in enumerate(modality_slices(sizes)):
+            if not an.generalized_support(V, U, thr)[j]:
                 # Zero block of VU: the Γ in the λ2-ball that best fits what the fixed
                 # directions leave of N (zero target on columns that carry a direction).
-                target = N[g] - fixed
-                gam, _ = ball_constrained_lstsq(target, U, lam2)
+                gam, _ = an.fit_zero_block(N[g] - fixed[g], U)
                 Gamma[g] = -lam2 * gam
-        rem = N[g] - Gamma[g] @ U.T
-        for i in range(c):
-            if lam1 <= 0:
-                continue
-            if use_dir and nz_cols[i]:
-                A_part[g, i] = fixed[:, i]
-            else:
-                A_part[g, i] = _clip(rem[:, i], lam1)
+    A_part = np.zeros((d, c))
+    if lam1 > 0:
+        # The remainder clipped to the λ1-ball, except where the direction is used.
+        clipped = rn.project_dual_ball(N - Gamma @ U.T)
+        directed = np.repeat(rn.generalized_support(V, thr), sizes, axis=0) if use_dir else np.zeros((d, c), bool)
+        A_part = np.where(directed, fixed, clipped)
     A_part *= SHRINK
     Gamma *= SHRINK
     S = A_part + Gamma @ U.T
@@ -140,22 +125,15 @@ def u_step_dual(
     Gamma = np.zeros((d, r))
     if lam2 <= 0:
         return UDual(Gamma, np.zeros_like(N), thr)
+    an = ANorm(tuple(sizes), lam2)
+    Gamma = lam2 * an.gammas(V, U, thr)
     slices = modality_slices(sizes)
-    zero = []
-    for j, g in enumerate(slices):
-        Wj = V[g] @ U
-        wn = float(np.linalg.norm(Wj))
-        if wn > thr:
-            Gamma[g] = lam2 * Wj / wn
-        else:
-            zero.append(j)
-    if zero:
+    zero = np.flatnonzero(~an.generalized_support(V, U, thr))
+    if zero.size:
         rows = np.concatenate([np.arange(slices[j].start, slices[j].stop) for j in zero])
         rem = N - V.T @ Gamma
         # Minimum-norm Γ_Z with V_Zᵀ Γ_Z = rem (least squares), then each block clipped.
-        fit = np.linalg.lstsq(V[rows].T, rem, rcond=None)[0]
-        Gamma[rows] = fit
-        for j in zero:
-            Gamma[slices[j]] = _clip(Gamma[slices[j]], lam2)
+        Gamma[rows] = np.linalg.lstsq(V[rows].T, rem, rcond=None)[0]
+        Gamma[rows] = an.project_dual_ball(Gamma)[rows]
     Gamma *= SHRINK
     return UDual(Gamma, V.T @ Gamma, thr)

@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from ..tral.datafit import VStepDatafit
 from ..tral.groups import modality_slices
+from ..tral.penalties import RNorm, block_hessian
 from .certificates import UStepCertifier, VStepCertifier
 from .dual import u_step_dual, v_step_dual
 from .inputs import as_block, least_squares_data, sizes_and_lambdas
@@ -63,7 +65,8 @@ def _active_set_newton(cert: VStepCertifier, V: np.ndarray, U: np.ndarray, g: np
     """Newton step Δ = H⁻¹ g on the non-zero blocks, H the Hessian of F_U there.
 
     H = 2 (M ⊗ G) + λ1 Σ (I − v̂v̂ᵀ)/‖v‖ over non-zero R-blocks + λ2 Σ Lᵀ(I − ŵŵᵀ)L/‖w‖ over
-    non-zero A-blocks (L: vec V^j ↦ vec V^jU). Blocks treated as zero stay fixed; there
+    non-zero A-blocks (L: vec V^j ↦ vec V^jU; the curvatures are
+    :func:`~convexterrain.tral.penalties.block_hessian`). Blocks treated as zero stay fixed; there
     the displacement is the Jacobi estimate g/diag(H).
     """
     sizes, lam1, lam2, d = cert.sizes, cert.lam1, cert.lam2, V.shape[0]
@@ -80,15 +83,13 @@ def _active_set_newton(cert: VStepCertifier, V: np.ndarray, U: np.ndarray, g: np
             if lam1 > 0 and nv <= thr:
                 free[idx] = False
             elif lam1 > 0:
-                vh = v / nv
-                H[np.ix_(idx, idx)] += lam1 * (np.eye(rows.size) - np.outer(vh, vh)) / nv
+                H[np.ix_(idx, idx)] += lam1 * block_hessian(v)
         if lam2 > 0:
             W = V[g_sl] @ U
             nw = float(np.linalg.norm(W))
             if nw > thr:
                 L = np.kron(U.T, np.eye(rows.size))  # vec_col(V^j U) = (Uᵀ ⊗ I) vec_col(V^j)
-                wh = W.ravel(order="F") / nw
-                P = (np.eye(wh.size) - np.outer(wh, wh)) / nw
+                P = block_hessian(W.ravel(order="F"))
                 idx = (np.arange(c)[:, None] * d + rows[None, :]).ravel()
                 H[np.ix_(idx, idx)] += lam2 * L.T @ P @ L
     gv = g.ravel(order="F")
@@ -114,11 +115,11 @@ def kkt_v_step_from(
     names = [f"m{j}" for j in range(len(sizes))] if names is None else [str(x) for x in names]
     N = cert.neg_gradient(V, U)
     scale_v = max(float(np.abs(V).max(initial=0.0)), cert.v_scale)
-    block_max = max(float(np.max(np.linalg.norm(V[g], axis=0))) for g in modality_slices(sizes))
+    block_max = float(RNorm(tuple(sizes)).block_norms(V).max())
     thr = zero_tol * max(block_max, scale_v)
     dual = v_step_dual(N, V, U, sizes, lam1, lam2, variant="direction", threshold=thr)
     g = dual.S - N
-    grad0 = 2.0 * float(np.linalg.norm(cert.data.xtz + cert.data.xty @ U.T))
+    grad0 = float(np.linalg.norm(VStepDatafit.from_data(cert.data, U).gradient(np.zeros_like(V))))
     M_inv = np.linalg.inv(np.eye(U.shape[0]) + U @ U.T)
     if V.size <= MAX_DENSE:
         Delta = _active_set_newton(cert, V, U, g, thr)

@@ -15,13 +15,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from .._validation import as_float_matrix, as_one_hot
+from ..solvers.conic_solve import conic_not_applicable
 from ..solvers.steps import representation_learning
 from ..tral.existence import existence_certificate
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
 from .convexity import DENSE_LIMIT, convexity_probe
 from .crosscheck import crosscheck_v_step, run_solver, step_agreement
-from .decrease import MONOTONE_CLAIMED, SOLVER_RTOL, family, objective_decrease
+from .decrease import decrease_facts, objective_decrease
 from .kkt import kkt_v_step_from
 from .partial import certify_partial_problem
 from .reports import Report, fmt, jsonable
@@ -133,13 +134,12 @@ def run_suite(
         per_solver = max(1.0, (time_budget - (time.perf_counter() - t_solvers)) / (len(solvers) - k))
         say(f"solving with {spec} (time limit {per_solver:.0f} s)")
         status, res = run_solver(problem, spec, tol=tol, max_iter=max_iter, time_limit=per_solver)
-        fam = family(spec)
         if status != "ok":
             rows.append(SuiteRow(f"solver[{spec}]", "finding", "N/A", f"{status}: {str(res)[:80]}"))
             continue
         results[spec] = res
-        claims = MONOTONE_CLAIMED.get(fam, True)
-        dec = objective_decrease(res, rtol=SOLVER_RTOL.get(fam, 1e-9), label=spec)
+        claims, decrease_rtol = decrease_facts(spec)  # the solver's own capabilities
+        dec = objective_decrease(res, rtol=decrease_rtol, label=spec)
         nup = dec.figures["n_increases"]
         if claims:
             verdict = "PASS" if dec.ok else "FAIL"
@@ -188,7 +188,7 @@ def run_suite(
                              f"{', '.join(kkt.violating) or 'none'}", kkt))
         if step_solvers is None:
             step_solvers = ["clarabel", "mm"] + (["scs"] if d * c <= 1000 else []) + (
-                ["osqp"] if problem.lam1 == 0 and problem.lam2 == 0 else [])
+                ["osqp"] if conic_not_applicable("osqp", problem.lam1, problem.lam2) is None else [])
         say(f"V-step cross-check at the U of {best}: {', '.join(step_solvers)}")
         steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, mm_time_limit=max(2.0, time_budget / 4))
         step_ok, _ = step_agreement(steps, rtol)
@@ -212,7 +212,7 @@ def run_suite(
     # there the interesting number is an exact (usually positive) eigenvalue, and a loose
     # Lanczos estimate of a positive one would mean nothing.
     small = d * c + c * r <= DENSE_LIMIT
-    pts = [(f"final point of {k}", v.V, v.U) for k, v in results.items() if family(k) != "paper"][:1] if small else []
+    pts = [(f"final point of {k}", v.V, v.U) for k, v in results.items() if decrease_facts(k)[0]][:1] if small else []
     conv = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, extra_points=pts)
     probes = "; ".join(f"{p['point']}: eig {fmt(p['eigenvalue'])}" for p in conv.probes)
     figs = (f"midpoint violation {fmt(conv.witness.get('violation', float('nan')))} at {conv.point} (t = "

@@ -42,14 +42,11 @@ def test_verify_passes_with_exit_0_on_correct_solvers(small_path, capsys):
 def test_verify_fails_with_exit_1_when_a_solver_returns_a_wrong_answer(small_path, monkeypatch, capsys):
     # A plausible bug: mm stops after one iteration but reports convergence. Its point is not a
     # partial optimum, so the certificate check must fail and the command exit 1.
-    real = solvers.SOLVERS["mm"]
+    class ClaimsConvergenceEarly(solvers.MM):
+        def stop(self, problem, V, U, history):
+            return True  # after one iteration, whatever F did
 
-    def claims_convergence_early(problem, **options):
-        res = real(problem, **{**options, "max_iter": 1})
-        res.converged, res.status = True, "converged"
-        return res
-
-    monkeypatch.setitem(solvers.SOLVERS, "mm", claims_convergence_early)
+    monkeypatch.setitem(solvers.SOLVERS, "mm", ClaimsConvergenceEarly)
     assert main(["verify", "--data", small_path, "--json"]) == 1
     report = json.loads(capsys.readouterr().out)
     verdicts = {c["check"]: c["verdict"] for c in report["checks"]}
