@@ -1,7 +1,9 @@
 """The convex sub-problems as public functions: V-step, U-step, Eq. (1)/(3).
 
-These take raw arrays (samples in rows), validate them, pose the problem on the
-compressed least-squares data and return the exact minimiser.
+The public functions take raw arrays (samples in rows), validate them once, pose the
+problem on the compressed least-squares data and return the exact minimiser. The
+``*_on`` functions below them take a prepared :class:`TRALProblem` and trust it (the
+verification suite calls those, on statistics computed once per run).
 """
 
 from __future__ import annotations
@@ -11,11 +13,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float_matrix, as_one_hot, check_modality_sizes
+from .._validation import as_float_matrix
 from ..errors import DataError, SolverError
 from ..tral.conic import representation_problem, u_step_problem, v_step_problem
-from ..tral.objective import check_lambdas, check_vu
+from ..tral.objective import check_block
 from ..tral.problem import TRALProblem
+from ..tral.stats import check_arrays
 from . import fast
 from .conic_solve import check_solver_name, solve_conic
 from .linalg import check_guards
@@ -29,10 +32,11 @@ _STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm", "fast")
 FAST_STEP_RTOL = 1e-9
 
 
-def _problem(X: object, Y: object, Z: object, modality_sizes: Sequence[int], lam1: float, lam2: float) -> TRALProblem:
-    X = as_float_matrix(X, "X")
-    Z = as_one_hot(Z, X.shape[0])
-    return TRALProblem.from_arrays(X, Y, Z, modality_sizes, lam1, lam2)
+def _problem(X: object, Y: object | None, Z: object | None, modality_sizes: Sequence[int], lam1: float,
+             lam2: float, c: int | None = None) -> TRALProblem:
+    """The one validation of a step entry point: arrays, sizes and λ's (Z may be labels)."""
+    X, Y, Z = check_arrays(X, Y, Z, z_labels=True, c=c)
+    return TRALProblem.from_arrays(X, Y, Z, modality_sizes, lam1, lam2, validated=True)
 
 
 def _mm_fixed_point(
@@ -77,6 +81,53 @@ def mm_v_step(
     )
 
 
+def v_step_on(problem: TRALProblem, U: np.ndarray, solver: str = "clarabel", *, tol: float = 1e-13,
+              max_iter: int = 20_000, eps: float = 1e-10, **options: object) -> np.ndarray:
+    """argmin_V F(V, U) on a prepared problem (no validation; see :func:`solve_v_step`)."""
+    d, c, _ = problem.shape
+    if solver == "mm":
+        return mm_v_step(problem, U, tol=tol, max_iter=max_iter, eps=eps)
+    if solver == "fast":
+        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
+        return fast.v_step(problem.data, problem.modality_sizes, problem.lam1, problem.lam2, U, rtol=rtol).x
+    if v_step_is_zero(problem, U):  # exact zeros (screening.py), not a conic solver's 1e-9
+        return np.zeros((d, c))
+    step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2, U)
+    return solve_conic(step, solver, **options)
+
+
+def u_step_on(problem: TRALProblem, V: np.ndarray, solver: str = "clarabel", *, tol: float = 1e-13,
+              max_iter: int = 20_000, eps: float = 1e-10, **options: object) -> np.ndarray:
+    """argmin_U F(V, U) on a prepared problem (no validation; see :func:`solve_u_step`)."""
+    if solver == "mm":
+        check_guards(eps)
+        U0 = np.linalg.lstsq(problem.data.A @ V, problem.data.By, rcond=1e-10)[0]
+        return _mm_fixed_point(
+            lambda U: mm_u_update(problem, V, U, eps), U0, lambda U: problem.objective(V, U), tol, max_iter
+        )
+    if solver == "fast":
+        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
+        return fast.u_step(problem.data, problem.modality_sizes, problem.lam2, V, rtol=rtol).x
+    step = u_step_problem(problem.data, problem.modality_sizes, problem.lam2, V)
+    return solve_conic(step, solver, **options)
+
+
+def representation_on(problem: TRALProblem, solver: str = "clarabel", *, tol: float = 1e-13, max_iter: int = 20_000,
+                      eps: float = 1e-10, **options: object) -> np.ndarray:
+    """Eq. (3) on a prepared problem at its λ1 (its Y and λ2 are not used; no validation)."""
+    if solver == "mm":
+        # With Y = 0 and U = 0 the V-step objective is exactly Eq. (3).
+        problem = TRALProblem(problem.data.without_controls(), problem.modality_sizes, problem.lam1, 0.0)
+        return mm_v_step(problem, np.zeros((problem.shape[1], 1)), tol=tol, max_iter=max_iter, eps=eps)
+    if solver == "fast":
+        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
+        return fast.representation_step(problem.data, problem.modality_sizes, problem.lam1, rtol=rtol).x
+    if v_step_is_zero(problem, None):
+        return np.zeros((problem.shape[0], problem.shape[1]))
+    step = representation_problem(problem.data, problem.modality_sizes, problem.lam1)
+    return solve_conic(step, solver, **options)
+
+
 def solve_v_step(
     X: object,
     Y: object,
@@ -104,17 +155,9 @@ def solve_v_step(
     """
     name = check_solver_name(solver, _STEP_SOLVERS)
     prob = _problem(X, Y, Z, modality_sizes, lam1, lam2)
-    d, c, r = prob.shape
-    _, U = check_vu(np.zeros((d, c)), U, d, c, r)
-    if name == "mm":
-        return mm_v_step(prob, U, tol=tol, max_iter=max_iter, eps=eps)
-    if name == "fast":
-        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
-        return fast.v_step(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U, rtol=rtol).x
-    if v_step_is_zero(prob, U):  # exact zeros (screening.py), not a conic solver's 1e-9
-        return np.zeros((d, c))
-    step = v_step_problem(prob.data, prob.modality_sizes, prob.lam1, prob.lam2, U)
-    return solve_conic(step, name, **options)
+    _, c, r = prob.shape
+    U = check_block(U, "U", (c, r), "(c, r)")
+    return v_step_on(prob, U, name, tol=tol, max_iter=max_iter, eps=eps, **options)
 
 
 def solve_u_step(
@@ -132,25 +175,12 @@ def solve_u_step(
 ) -> np.ndarray:
     """argmin_U ‖XVU − Y‖² + λ2 ‖VU‖_A for fixed V (the convex U-step of Eq. 4)."""
     name = check_solver_name(solver, _STEP_SOLVERS)
-    X = as_float_matrix(X, "X")
     V = as_float_matrix(V, "V", allow_1d=True)
-    if V.shape[0] != X.shape[1]:
-        raise DataError(f"V must have d = {X.shape[1]} rows, got shape {V.shape}")
-    Zdummy = np.zeros((X.shape[0], V.shape[1]))  # the Z-term is constant in U
-    prob = _problem(X, Y, Zdummy, modality_sizes, 0.0, lam2)
-    d, c, r = prob.shape
-    V, _ = check_vu(V, None, d, c, r)
-    if name == "mm":
-        check_guards(eps)
-        U0 = np.linalg.lstsq(prob.data.A @ V, prob.data.By, rcond=1e-10)[0]
-        return _mm_fixed_point(
-            lambda U: mm_u_update(prob, V, U, eps), U0, lambda U: prob.objective(V, U), tol, max_iter
-        )
-    if name == "fast":
-        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
-        return fast.u_step(prob.data, prob.modality_sizes, prob.lam2, V, rtol=rtol).x
-    step = u_step_problem(prob.data, prob.modality_sizes, prob.lam2, V)
-    return solve_conic(step, name, **options)
+    # The Z-term is constant in U: Z is c zero columns, only to give the problem its shape.
+    prob = _problem(X, Y, None, modality_sizes, 0.0, lam2, c=V.shape[1])
+    if V.shape[0] != prob.shape[0]:
+        raise DataError(f"V must have d = {prob.shape[0]} rows, got shape {V.shape}")
+    return u_step_on(prob, V, name, tol=tol, max_iter=max_iter, eps=eps, **options)
 
 
 def representation_learning(
@@ -173,16 +203,6 @@ def representation_learning(
     the minimiser is exactly zero and is returned as such (:mod:`~convexterrain.solvers.screening`).
     """
     name = check_solver_name(solver, _STEP_SOLVERS)
-    X = as_float_matrix(X, "X")
-    check_lambdas(lam1)
-    # With Y = 0 and U = 0 the V-step objective is exactly Eq. (3).
-    prob = _problem(X, np.zeros((X.shape[0], 1)), Z, check_modality_sizes(modality_sizes, X.shape[1]), lam1, 0.0)
-    if name == "mm":
-        return mm_v_step(prob, np.zeros((prob.shape[1], 1)), tol=tol, max_iter=max_iter, eps=eps)
-    if name == "fast":
-        rtol = float(options.pop("rtol", FAST_STEP_RTOL))
-        return fast.representation_step(prob.data, prob.modality_sizes, prob.lam1, rtol=rtol).x
-    if v_step_is_zero(prob, None):
-        return np.zeros((prob.shape[0], prob.shape[1]))
-    step = representation_problem(prob.data, prob.modality_sizes, prob.lam1)
-    return solve_conic(step, name, **options)
+    # With Y = 0 (one zero column) and U = 0 the V-step objective is exactly Eq. (3).
+    prob = _problem(X, None, Z, modality_sizes, lam1, 0.0)
+    return representation_on(prob, name, tol=tol, max_iter=max_iter, eps=eps, **options)

@@ -59,17 +59,18 @@ def check_lambdas(lam1: float, lam2: float | None = None) -> None:
             raise DataError(f"{name} must be a finite number >= 0, got {lam!r}")
 
 
+def check_block(a: object, name: str, shape: tuple[int, int], dims: str = "") -> np.ndarray:
+    """A V or U argument of the given shape (1-D accepted as one column)."""
+    m = as_float_matrix(a, name, allow_1d=True)
+    if m.shape != shape:
+        raise DataError(f"{name} must have shape {dims + ' = ' if dims else ''}{shape}, got {m.shape}")
+    return m
+
+
 def check_vu(V: object, U: object, d: int, c: int, r: int) -> tuple[np.ndarray, np.ndarray]:
     """Validate V (d × c) and U (c × r) against the data dimensions."""
-    V = as_float_matrix(V, "V", allow_1d=True)
-    if V.shape != (d, c):
-        raise DataError(f"V must have shape (d, c) = ({d}, {c}), got {V.shape}")
-    if U is None:
-        return V, None
-    U = as_float_matrix(U, "U", allow_1d=True)
-    if U.shape != (c, r):
-        raise DataError(f"U must have shape (c, r) = ({c}, {r}), got {U.shape}")
-    return V, U
+    V = check_block(V, "V", (d, c), "(d, c)")
+    return V, (None if U is None else check_block(U, "U", (c, r), "(c, r)"))
 
 
 def tral_objective_terms(

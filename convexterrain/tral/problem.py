@@ -41,10 +41,15 @@ class TRALProblem:
         lam1: float,
         lam2: float,
         form: str = "compressed",
+        *,
+        validated: bool = False,
     ) -> TRALProblem:
+        """Validate the arrays (unless ``validated``: they passed :func:`~.stats.check_arrays`),
+        the sizes and the λ's, and compute the least-squares data once."""
         if form not in ("compressed", "raw"):
             raise ValueError(f"form must be 'compressed' or 'raw', got {form!r}")
-        data = LeastSquaresData.compressed(X, Y, Z) if form == "compressed" else LeastSquaresData.raw(X, Y, Z)
+        build = LeastSquaresData.compressed if form == "compressed" else LeastSquaresData.raw
+        data = build(X, Y, Z, validated=validated)
         sizes = check_modality_sizes(modality_sizes, data.d)
         check_lambdas(lam1, lam2)
         return cls(data, sizes, float(lam1), float(lam2))

@@ -20,7 +20,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .._validation import as_float_matrix, check_magnitude, check_rows
+from .._validation import as_float_matrix, as_one_hot, check_magnitude, check_rows
+from ..errors import DataError
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,13 +37,15 @@ class LeastSquaresData:
     form: str
 
     @classmethod
-    def raw(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> LeastSquaresData:
-        X, Y, Z = _check(X, Y, Z)
+    def raw(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray, *, validated: bool = False) -> LeastSquaresData:
+        """``validated=True``: X, Y, Z already passed :func:`check_arrays` (not repeated)."""
+        X, Y, Z = (X, Y, Z) if validated else check_arrays(X, Y, Z)
         return cls(X, Z, Y, 0.0, 0.0, X.shape[0], "raw")
 
     @classmethod
-    def compressed(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> LeastSquaresData:
-        X, Y, Z = _check(X, Y, Z)
+    def compressed(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray, *, validated: bool = False) -> LeastSquaresData:
+        """``validated=True``: X, Y, Z already passed :func:`check_arrays` (not repeated)."""
+        X, Y, Z = (X, Y, Z) if validated else check_arrays(X, Y, Z)
         Q, R = np.linalg.qr(X, mode="reduced")  # Q (n, k), R (k, d), k = min(n, d)
         QtZ, QtY = Q.T @ Z, Q.T @ Y
         # The residual constants are computed from the projected-out part directly,
@@ -50,6 +53,11 @@ class LeastSquaresData:
         cz = float(np.sum((Z - Q @ QtZ) ** 2))
         cy = float(np.sum((Y - Q @ QtY) ** 2))
         return cls(R, QtZ, QtY, cz, cy, X.shape[0], "compressed")
+
+    def without_controls(self) -> LeastSquaresData:
+        """The same data with Y = 0 (Eq. 3's data: no behaviour term), sharing this factorisation."""
+        return LeastSquaresData(self.A, self.Bz, np.zeros((self.A.shape[0], 1)), self.cz, 0.0, self.n_samples,
+                                self.form)
 
     @property
     def d(self) -> int:
@@ -89,10 +97,24 @@ class LeastSquaresData:
         return float(np.sum(self.By**2) + self.cy)
 
 
-def _check(X: object, Y: object, Z: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def check_arrays(
+    X: object, Y: object | None, Z: object | None, *, z_labels: bool = False, c: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The validation of the least-squares data (finite numbers, matching rows, magnitudes that
+    can be squared): once per entry point; the layers below take the result on trust.
+
+    ``z_labels``: a 1-D Z holds terrain labels (one-hot encoded) rather than one column.
+    A missing Y is one zero column; a missing Z is ``c`` zero columns (the U-step has no Z).
+    """
     X = as_float_matrix(X, "X")
-    Y = as_float_matrix(Y, "Y", allow_1d=True)
-    Z = as_float_matrix(Z, "Z", allow_1d=True)
+    n = X.shape[0]
+    Y = np.zeros((n, 1)) if Y is None else as_float_matrix(Y, "Y", allow_1d=True)
+    if Z is None:
+        if c is None:
+            raise DataError("Z is missing and the number of classes c is not given")
+        Z = np.zeros((n, int(c)))
+    else:
+        Z = as_one_hot(Z, n) if z_labels else as_float_matrix(Z, "Z", allow_1d=True)
     check_rows(Y, X.shape[0], "Y")
     check_rows(Z, X.shape[0], "Z")
     for name, a in (("X", X), ("Y", Y), ("Z", Z)):

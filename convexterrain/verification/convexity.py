@@ -139,6 +139,14 @@ def convexity_probe(
     """
     Xm = as_float_matrix(X, "X")
     problem = TRALProblem.from_arrays(Xm, Y, as_one_hot(Z, Xm.shape[0]), modality_sizes, lam1, lam2)
+    return convexity_probe_on(problem, points=points, extra_points=extra_points, seed=seed)
+
+
+def convexity_probe_on(
+    problem: TRALProblem, *, points: Sequence[tuple[str, np.ndarray, np.ndarray]] | None = None,
+    extra_points: Sequence[tuple[str, np.ndarray, np.ndarray]] = (), seed: int = 0,
+) -> ConvexityReport:
+    """:func:`convexity_probe` on a prepared problem (no validation, no new factorisation)."""
     d, c, r = problem.shape
     if points is None:
         V0, U0 = least_squares_init(problem)

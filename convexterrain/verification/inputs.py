@@ -11,10 +11,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float_matrix, as_one_hot, check_modality_sizes
-from ..errors import DataError
-from ..tral.objective import check_lambdas
-from ..tral.stats import LeastSquaresData
+from .._validation import check_modality_sizes
+from ..tral.objective import check_block, check_lambdas
+from ..tral.stats import LeastSquaresData, check_arrays
 
 
 def least_squares_data(
@@ -22,18 +21,10 @@ def least_squares_data(
 ) -> LeastSquaresData:
     """Compressed (thin-QR) data of docs/mathematics.md §1; a missing Y or Z is taken as zero.
 
-    ``c`` gives the number of columns of a missing Z (the U-step does not need Z).
+    ``c`` gives the number of columns of a missing Z (the U-step does not need Z). The
+    arrays are validated once (:func:`~convexterrain.tral.stats.check_arrays`).
     """
-    Xm = as_float_matrix(X, "X")
-    n = Xm.shape[0]
-    Ym = np.zeros((n, 1)) if Y is None else as_float_matrix(Y, "Y", allow_1d=True)
-    if Z is None:
-        if c is None:
-            raise DataError("Z is missing and the number of classes c is not given")
-        Zm = np.zeros((n, int(c)))
-    else:
-        Zm = as_one_hot(Z, n)
-    return LeastSquaresData.compressed(Xm, Ym, Zm)
+    return LeastSquaresData.compressed(*check_arrays(X, Y, Z, z_labels=True, c=c), validated=True)
 
 
 def sizes_and_lambdas(
@@ -48,8 +39,7 @@ def sizes_and_lambdas(
 
 
 def as_block(a: object, name: str, shape: tuple[int, int]) -> np.ndarray:
-    """A V or U argument of the given shape (1-D accepted as one column)."""
-    m = as_float_matrix(a, name, allow_1d=True)
-    if m.shape != shape:
-        raise DataError(f"{name} must have shape {shape}, got {m.shape}")
-    return m
+    """A V or U argument of the given shape (1-D accepted as one column).
+
+    :func:`~convexterrain.tral.objective.check_block`, under the name the checks use."""
+    return check_block(a, name, shape)

@@ -14,13 +14,15 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from .._validation import as_float_matrix, as_one_hot
+import numpy as np
+
 from ..solvers.conic_solve import conic_not_applicable
-from ..solvers.steps import representation_learning
+from ..solvers.steps import representation_on
 from ..tral.existence import existence_certificate
 from ..tral.problem import TRALProblem
-from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
-from .convexity import DENSE_LIMIT, convexity_probe
+from ..tral.stats import check_arrays
+from .certificates import DEFAULT_RTOL, VStepCertifier
+from .convexity import DENSE_LIMIT, convexity_probe_on
 from .crosscheck import crosscheck_v_step, run_solver, step_agreement
 from .decrease import decrease_facts, objective_decrease
 from .kkt import kkt_v_step_from
@@ -118,9 +120,9 @@ def run_suite(
     """
     say = _Progress(progress)
     t_start = time.perf_counter()
-    Xm = as_float_matrix(X, "X")
-    Zm = as_one_hot(Z, Xm.shape[0])
-    problem = TRALProblem.from_arrays(Xm, Y, Zm, modality_sizes, lam1, lam2)
+    # The one validation and the one factorisation of the run: every row below uses this problem.
+    Xm, Ym, Zm = check_arrays(X, Y, Z, z_labels=True)
+    problem = TRALProblem.from_arrays(Xm, Ym, Zm, modality_sizes, lam1, lam2, validated=True)
     d, c, r = problem.shape
     params = {"n": int(Xm.shape[0]), "d": d, "c": c, "r": r, "modality_sizes": list(problem.modality_sizes),
               "lam1": float(lam1), "lam2": float(lam2), "solvers": list(solvers), "rtol": rtol, "tol": tol,
@@ -201,8 +203,11 @@ def run_suite(
                              Report("crosscheck[v_step]", step_ok, "V-step solvers", {"steps": steps})))
     say("Eq. (3) with clarabel and its group-lasso certificate")
     try:
-        Vr = representation_learning(Xm, Zm, problem.modality_sizes, lam1, "clarabel")
-        rep = certify_representation(Vr, Xm, Zm, problem.modality_sizes, lam1, rtol=rtol)
+        # Eq. (3) is the V-step with Y = 0 and U = 0: the same factorisation without the controls.
+        eq3 = TRALProblem(problem.data.without_controls(), problem.modality_sizes, problem.lam1, 0.0)
+        Vr = representation_on(eq3, "clarabel")
+        rep = VStepCertifier(eq3.data, eq3.modality_sizes, eq3.lam1, 0.0).certify(
+            Vr, np.zeros((c, 1)), rtol, step="representation")
         rows.append(SuiteRow("certificate[eq3, clarabel]", "check", "PASS" if rep.ok else "FAIL",
                              f"F = {fmt(rep.objective)}, bound {fmt(rep.bound)} (rel {fmt(rep.relative_bound)})", rep))
     except Exception as exc:  # a solver failure is reported in the table, not raised
@@ -213,7 +218,7 @@ def run_suite(
     # Lanczos estimate of a positive one would mean nothing.
     small = d * c + c * r <= DENSE_LIMIT
     pts = [(f"final point of {k}", v.V, v.U) for k, v in results.items() if decrease_facts(k)[0]][:1] if small else []
-    conv = convexity_probe(Xm, Y, Zm, problem.modality_sizes, lam1, lam2, extra_points=pts)
+    conv = convexity_probe_on(problem, extra_points=pts)
     probes = "; ".join(f"{p['point']}: eig {fmt(p['eigenvalue'])}" for p in conv.probes)
     figs = (f"midpoint violation {fmt(conv.witness.get('violation', float('nan')))} at {conv.point} (t = "
             f"{fmt(conv.witness.get('t', float('nan')))}); {probes}") if conv.violated else f"none found; {probes}"
