@@ -145,27 +145,26 @@ def mm_v_update(
     ``ridge`` ρ adds ρ‖V − V_t‖² to the majoriser (module docstring); ``memory_budget``
     bounds the dense system (:func:`~convexterrain.solvers.linalg.check_dense_budget`).
     """
-    data = problem.data
     d, c, _ = problem.shape
     w, w_hat = _v_step_weights(problem, V, U, eps)
     UUt = U @ U.T
-    rhs = data.xtz + data.xty @ U.T
+    df = problem.datafit.v_step(U)  # ∇q(V) = 2(GVM − B): the system is G ⊗ M plus the weights, rhs B
+    G, rhs = df.G, df.B
     if ridge > 0:
         w, rhs = w + ridge, rhs + ridge * V
     if linear_solver not in ("auto", "dense", "pcg"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
     if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
-        V_new = _v_step_pcg(data.gram, UUt, w, w_hat, rhs, V)
+        V_new = _v_step_pcg(G, UUt, w, w_hat, rhs, V)
         if V_new is not None:
             return V_new
-    return _v_step_dense(data.gram, UUt, w, w_hat, rhs, memory_budget)
+    return _v_step_dense(G, UUt, w, w_hat, rhs, memory_budget)
 
 
 def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, *, ridge: float = 0.0) -> np.ndarray:
     """One majorise–minimise U-step (V fixed): ``(VᵀGV + λ2 VᵀD̂V + ρI) U = VᵀXᵀY + ρU_t``."""
-    data = problem.data
-    K = V.T @ data.gram @ V
-    rhs = V.T @ data.xty
+    df = problem.datafit.u_step(V)  # ∇p(U) = 2(HU − b)
+    K, rhs = df.H, df.b
     if problem.lam2 > 0:
         K = K + problem.lam2 * (V.T * problem.a_norm.irls_weights(V, U, eps)) @ V
     if ridge > 0:

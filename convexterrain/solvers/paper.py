@@ -27,7 +27,8 @@ def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: floa
     data = problem.data
     check_dense_budget(data.d, "Eq. (8) of the paper solver", memory_budget,
                        "the printed algorithm inverts a d x d matrix; use solver='mm' with linear_solver='pcg'")
-    G = data.gram
+    df = problem.datafit.v_step(None)  # Eq. (8) keeps only the smooth part of Eq. (3): G and B = XᵀZ
+    G = df.G
     # READING (step 4): "the i-th diagonal element of D is I/(2‖v_i‖)". The R-norm has one
     # block per (class i, modality j), so D is taken per column i as
     # D_i = blockdiag_j(I_{d_j} / (2‖v_i^j(t)‖)); a single weight per class would not
@@ -42,19 +43,18 @@ def paper_v_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: floa
         # Step 7 / Eq. (8) as printed: the behaviour loss ‖XVU − Y‖² and the A-norm's
         # dependence on U do not appear in this update (docs/mathematics.md §4). Kept.
         K = G + np.diag(problem.lam1 * d_v[:, i] + problem.lam2 * d_hat)
-        V_new[:, i] = solve_psd(K, data.xtz[:, i])
+        V_new[:, i] = solve_psd(K, df.B[:, i])
     return V_new
 
 
 def paper_u_update(problem: TRALProblem, V: np.ndarray) -> np.ndarray:
     """Step 8 / Eq. (10): ``u_i = (VᵀXXᵀV + λ2 VᵀV)⁻¹ VᵀX y_iᵀ`` for each control i."""
-    data = problem.data
     # READING: Eq. (10) prints "X y_i", which is d-dimensional and cannot multiply a c × c
     # inverse; the dimensionally consistent reading, from Eq. (9), is VᵀX y_i, i.e.
     # Vᵀ(XᵀY)[:, i]. Step 8 also prints "1 ≤ i ≤ c"; U has r columns, so i runs to r.
     # The λ2 VᵀV term (a penalty λ2‖VU‖²_F, not λ2‖VU‖_A) is as printed. Kept.
-    K = V.T @ data.gram @ V + problem.lam2 * (V.T @ V)
-    return solve_psd(K, V.T @ data.xty)
+    df = problem.datafit.u_step(V)  # H = VᵀGV, b = VᵀXᵀY
+    return solve_psd(df.H + problem.lam2 * (V.T @ V), df.b)
 
 
 class Paper(Solver):

@@ -10,8 +10,13 @@ Eq. (3) is the V-step with U = 0 (M = I, B = XᵀZ, and only ‖Z‖² in c0).
 U-step (V fixed):  p(U) = ‖XVU − Y‖² = tr(UᵀHU) − 2⟨b, U⟩ + ‖Y‖²,
     H = VᵀGV,  b = VᵀXᵀY;  ∇p = 2(HU − b).
 
-Following skglm, a datafit knows its value, gradient and Lipschitz constants, nothing of
-the penalty or the solver.
+Joint (both blocks):  f(V, U) = ‖XV − Z‖² + ‖XVU − Y‖², the smooth part of Eq. (4)
+(:class:`TRALDatafit`), whose partial functions are the two step datafits.
+
+Following skglm (``skglm/datafits/group.py``, ``QuadraticGroup``), a datafit knows its
+value, gradients and Lipschitz constants, nothing of the penalty or the solver. Used by
+the ``mm`` and ``paper`` solvers (their right-hand sides and system matrices), the
+``fast`` solver and the KKT check.
 """
 
 from __future__ import annotations
@@ -85,6 +90,43 @@ class UStepDatafit:
     def lipschitz(self) -> float:
         """2 λ_max(H)."""
         return 2.0 * _lmax(self.H)
+
+
+@dataclass(frozen=True, eq=False)
+class TRALDatafit:
+    """f(V, U) = ‖XV − Z‖² + ‖XVU − Y‖² on the sufficient statistics (module docstring).
+
+    Notes
+    -----
+    ``∇_V f = 2(GV(I + UUᵀ) − XᵀZ − XᵀYUᵀ)``, ``∇_U f = 2(VᵀGVU − VᵀXᵀY)``; the V-gradient
+    is ``2 λ_max(G) λ_max(I + UUᵀ)``-Lipschitz for fixed U, the U-gradient
+    ``2 λ_max(VᵀGV)``-Lipschitz for fixed V. f is not jointly convex (docs/mathematics.md §3).
+    """
+
+    data: LeastSquaresData
+
+    def v_step(self, U: np.ndarray | None) -> VStepDatafit:
+        """f(·, U) (``U=None``: the smooth part of Eq. 3)."""
+        return VStepDatafit.from_data(self.data, U)
+
+    def u_step(self, V: np.ndarray) -> UStepDatafit:
+        """f(V, ·) up to the constant ‖XV − Z‖²."""
+        return UStepDatafit.from_data(self.data, V)
+
+    def value(self, V: np.ndarray, U: np.ndarray) -> float:
+        return self.v_step(U).value(V)
+
+    def gradient_v(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        return self.v_step(U).gradient(V)
+
+    def gradient_u(self, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        return self.u_step(V).gradient(U)
+
+    def lipschitz_v(self, U: np.ndarray) -> float:
+        return self.v_step(U).lipschitz
+
+    def lipschitz_u(self, V: np.ndarray) -> float:
+        return self.u_step(V).lipschitz
 
 
 def _lmax(S: np.ndarray) -> float:

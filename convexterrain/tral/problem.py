@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_modality_sizes
+from .datafit import TRALDatafit
 from .objective import ObjectiveTerms, check_lambdas, objective_terms
 from .penalties import ANorm, RNorm
 from .stats import LeastSquaresData
@@ -58,6 +59,11 @@ class TRALProblem:
     def shape(self) -> tuple[int, int, int]:
         """(d, c, r)."""
         return self.data.d, self.data.c, self.data.r
+
+    @property
+    def datafit(self) -> TRALDatafit:
+        """The smooth part ‖XV − Z‖² + ‖XVU − Y‖² (its value, gradients, Lipschitz constants)."""
+        return TRALDatafit(self.data)
 
     @property
     def r_norm(self) -> RNorm:
