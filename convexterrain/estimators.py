@@ -137,8 +137,9 @@ class TRAL(BaseEstimator):
         terrain : (n,) labels (integers, booleans or strings, mapped to ``classes_``) or (n, c) one-hot.
         modality_sizes : d_1..d_m, summing to d; default the constructor's ``modality_sizes``.
         """
+        solver = self._solver()  # an unknown solver or a bad option fails before any work
         problem = self._prepare(X, Y, terrain, modality_sizes)
-        return self._set_fitted(self._solver().solve(problem, *self._start()), problem)
+        return self._set_fitted(solver.solve(problem, *self._start()), problem)
 
     def _start(self) -> tuple[object, object]:
         """A start point given as ``solver_options={"V0": ..., "U0": ...}`` (default: none)."""
@@ -170,12 +171,12 @@ class TRAL(BaseEstimator):
         """Validate, set ``classes_``, the means and the sizes, and pose Eq. (4) at (lam1, lam2)
         under the intercept treatment (docs/mathematics.md §10). The one validation of a fit:
         the solvers trust the problem."""
-        self._solver()  # an unknown solver or a bad option fails before any work
         X = as_float_matrix(X, "X")
         check_magnitude(X, "X")  # before the constant feature is appended, which would hide a bad scale
         n, d = X.shape
         Y = as_float_matrix(Y, "Y", allow_1d=True)
         check_rows(Y, n, "Y")
+        check_magnitude(Y, "Y")
         sizes = check_modality_sizes(self._modality_sizes(modality_sizes), d)
         # scikit-learn's label rule (any integers, booleans or strings; classes_ sorted):
         # _validation.encode_labels.
@@ -189,7 +190,8 @@ class TRAL(BaseEstimator):
             else (np.zeros(d), np.zeros(Y.shape[1]), np.zeros(Z.shape[1])))
         self.n_features_in_, self.modality_sizes_ = d, sizes
         Xp, Yp, Zp, psizes = intercept_data(X, Y, Z, sizes, mode)
-        return TRALProblem.from_arrays(Xp, Yp, Zp, psizes, self.lam1, self.lam2)
+        # Validated above (the constant feature and the centring keep X finite and in range).
+        return TRALProblem.from_arrays(Xp, Yp, Zp, psizes, self.lam1, self.lam2, validated=True)
 
     def _set_fitted(self, res: SolverResult, problem: TRALProblem) -> TRAL:
         """Learned attributes from a solver result on ``problem`` (as posed by :meth:`_prepare`)."""
@@ -231,8 +233,8 @@ class TRAL(BaseEstimator):
         pairs = [(float(a), float(b)) for a, b in lams]
         if not pairs:
             raise DataError("lams is empty: give at least one (lam1, lam2) pair")
-        base = self._prepare(X, Y, terrain, modality_sizes)
         solver = self._solver()
+        base = self._prepare(X, Y, terrain, modality_sizes)
         if isinstance(solver, Fast) and solver.state is None:
             solver = solver.replace(state=VStepState.build(base.data.gram, base.modality_sizes))
         results: list[SolverResult] = []

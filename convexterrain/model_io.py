@@ -117,6 +117,8 @@ def _jsonable(value: object) -> object:
         return [_jsonable(v) for v in value]
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
+    if hasattr(value, "to_spec"):  # a solver object (convexterrain.solvers.base.Solver): its shorthand
+        return value.to_spec()
     return value
 
 

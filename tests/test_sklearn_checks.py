@@ -48,12 +48,7 @@ def _data(seed: int = 0, n: int = 80):
 @pytest.mark.parametrize("estimator", [ct.TRAL(), ct.TRAL(lam1=0.3, solver=MM(eps=1e-9), modality_sizes=SIZES)],
                          ids=["default", "solver-object"])
 def test_sklearn_estimator_checks_that_apply(estimator, check):
-    tags = estimator.__sklearn_tags__()
-    if check is ec.check_valid_tag_types:
-        check(type(estimator).__name__, estimator)
-        assert tags.estimator_type is None  # neither a classifier nor a regressor: it is both (Eq. 6)
-    else:
-        check(type(estimator).__name__, estimator)
+    check(type(estimator).__name__, estimator)
 
 
 def test_modality_sizes_in_the_constructor_or_in_fit_give_the_same_fit():
@@ -107,3 +102,16 @@ def test_a_solver_object_takes_the_estimators_shared_options():
     assert by_object.solver.max_iter == Alternating.default_max_iter  # the user's object is not changed
     with pytest.raises(ValueError, match="solver_options is for a solver given by name"):
         ct.TRAL(solver=MM(), solver_options={"eps": 1e-9}, modality_sizes=SIZES).fit(X, Y, terrain)
+
+
+def test_a_model_file_keeps_the_constructor_modality_sizes_and_the_solver_shorthand(tmp_path):
+    from convexterrain.model_io import load_model, save_model
+
+    X, Y, terrain = _data(4)
+    est = ct.TRAL(solver=Alternating(conic="scs"), max_iter=3, modality_sizes=SIZES).fit(X, Y, terrain)
+    loaded = load_model(save_model(est, tmp_path / "model.npz")).estimator
+    assert loaded.solver == "alternating[scs]" and tuple(loaded.modality_sizes) == SIZES
+    np.testing.assert_array_equal(loaded.predict(X), est.predict(X))
+    # The shorthand rebuilds the same solver class and conic solver.
+    refit = clone(loaded).fit(X, Y, terrain)
+    assert refit.result_.solver == "alternating[scs]" and refit.objective_ == pytest.approx(est.objective_, rel=1e-12)

@@ -181,5 +181,9 @@ class Solver:
                             converged=converged, status=status, solver=self.label, guards=dict(guards),
                             iterates=iterates)
 
+    def to_spec(self) -> str:
+        """The shorthand that rebuilds this solver class (model files store it; other options are not kept)."""
+        return self.label
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.label!r}, tol={self.tol:g}, max_iter={self.max_iter})"

@@ -1,6 +1,7 @@
-"""The TRAL model (paper Eq. 1–6): norms, objective, least-squares data, conic problems."""
+"""The TRAL model (paper Eq. 1–6): penalties, datafit, objective, least-squares data, conic problems."""
 
 from .conic import ConicStep, representation_problem, u_step_problem, v_step_problem
+from .datafit import TRALDatafit
 from .groups import modality_slices
 from .objective import ObjectiveTerms, objective_terms, tral_objective, tral_objective_terms
 from .penalties import ANorm, RNorm, ball_constrained_lstsq
@@ -13,6 +14,7 @@ __all__ = [
     "LeastSquaresData",
     "ObjectiveTerms",
     "RNorm",
+    "TRALDatafit",
     "TRALProblem",
     "ball_constrained_lstsq",
     "modality_slices",
