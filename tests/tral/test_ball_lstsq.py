@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from convexterrain.tral.norms import ball_constrained_lstsq, safe_norm
+from convexterrain.tral.penalties import ball_constrained_lstsq, safe_norm
 
 
 def _kkt_check(A, U, lam, G, val):
