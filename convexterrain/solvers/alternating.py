@@ -43,9 +43,13 @@ class Alternating(Solver):
 
     def __init__(self, conic: str = "clarabel", *, solver_options: dict | None = None, conic_solver: str | None = None,
                  **options: object) -> None:
-        super().__init__(**options)
         self.conic = check_solver_name(conic if conic_solver is None else conic_solver, tuple(CONIC_SOLVERS))
         self.solver_options = dict(solver_options or {})
+        super().__init__(**options)
+
+    def check(self) -> None:
+        super().check()
+        self.conic = check_solver_name(self.conic, tuple(CONIC_SOLVERS))
 
     @property
     def label(self) -> str:

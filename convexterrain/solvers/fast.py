@@ -90,8 +90,8 @@ class Fast(Solver):
     default_max_iter = 500
 
     def __init__(self, *, inner_max_iter: int = 10_000, state: VStepState | None = None, **options: object) -> None:
-        super().__init__(**options)
         self.inner_max_iter, self.state = inner_max_iter, state
+        super().__init__(**options)
 
     def check(self) -> None:
         super().check()

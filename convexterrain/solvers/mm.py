@@ -195,11 +195,14 @@ class MM(Solver):
 
     def __init__(self, *, eps: float = 1e-8, linear_solver: str = "auto", ridge: float = 0.0,
                  memory_budget: float = DENSE_MEMORY_BUDGET, **options: object) -> None:
-        super().__init__(**options)
-        check_guards(eps, ridge)
-        if linear_solver not in ("auto", "dense", "pcg"):
-            raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
         self.eps, self.linear_solver, self.ridge, self.memory_budget = eps, linear_solver, ridge, memory_budget
+        super().__init__(**options)
+
+    def check(self) -> None:
+        super().check()
+        check_guards(self.eps, self.ridge)
+        if self.linear_solver not in ("auto", "dense", "pcg"):
+            raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {self.linear_solver!r}")
 
     def guards(self, problem: TRALProblem) -> dict:
         d, c, _ = problem.shape

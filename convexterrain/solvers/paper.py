@@ -75,9 +75,12 @@ class Paper(Solver):
     default_max_iter = 200
 
     def __init__(self, *, eps: float = 1e-8, memory_budget: float = DENSE_MEMORY_BUDGET, **options: object) -> None:
-        super().__init__(**options)
-        check_guards(eps)
         self.eps, self.memory_budget = eps, memory_budget
+        super().__init__(**options)
+
+    def check(self) -> None:
+        super().check()
+        check_guards(self.eps)
 
     def guards(self, problem: TRALProblem) -> dict:
         return {"eps": self.eps, "psd_rcond": PSD_RCOND, "memory_budget": self.memory_budget}

@@ -81,6 +81,21 @@ def test_a_solver_refuses_a_problem_it_does_not_apply_to():
         make_solver("mm[scs]")
 
 
+def test_options_are_validated_once_at_construction_and_on_replace():
+    with pytest.raises(ct.DataError, match="tol"):
+        make_solver("mm", tol=-1.0)
+    with pytest.raises(ct.DataError, match="eps"):
+        solvers.MM().replace(eps=0.0)
+    with pytest.raises(ValueError, match="unknown solver"):
+        solvers.Alternating().replace(conic="cvxopt")
+    with pytest.raises(ct.DataError, match="must be > 0 for the fast solver"):
+        solvers.Fast().replace(tol=0.0)
+    with pytest.raises(TypeError, match="no option"):
+        solvers.Paper().replace(ridge=1.0)
+    mm = solvers.MM(eps=1e-9)
+    assert mm.replace(tol=1e-3).eps == 1e-9 and mm.tol == solvers.MM.default_tol  # a copy; the original kept
+
+
 class ProximalGradientR(Solver):
     """A toy solver for λ2 = 0: one proximal-gradient V-step (step 1/L, the R-norm's prox),
     then the exact least-squares U-step. Monotone: both steps decrease F."""
