@@ -25,7 +25,8 @@ from .linalg import check_guards
 from .mm import mm_u_update, mm_v_update
 from .screening import v_step_is_zero
 
-_STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm", "fast")
+#: The solvers of a single convex step (the conic solvers of cvxpy, the iterated MM update, fast).
+STEP_SOLVERS = ("clarabel", "scs", "osqp", "mm", "fast")
 # The ``fast`` step solvers stop on a relative duality gap (option ``rtol``); the default
 # here is tighter than the fast solver's own 1e-6 because these functions promise the
 # exact minimiser, and Clarabel's default tolerances are ~1e-8.
@@ -153,7 +154,7 @@ def solve_v_step(
         smoothing ``eps``) or "fast" (exact zeros, stops on a relative duality gap
         ``rtol``, default :data:`FAST_STEP_RTOL`; :mod:`convexterrain.solvers.fast`).
     """
-    name = check_solver_name(solver, _STEP_SOLVERS)
+    name = check_solver_name(solver, STEP_SOLVERS)
     prob = _problem(X, Y, Z, modality_sizes, lam1, lam2)
     _, c, r = prob.shape
     U = check_block(U, "U", (c, r), "(c, r)")
@@ -174,7 +175,7 @@ def solve_u_step(
     **options: object,
 ) -> np.ndarray:
     """argmin_U ‖XVU − Y‖² + λ2 ‖VU‖_A for fixed V (the convex U-step of Eq. 4)."""
-    name = check_solver_name(solver, _STEP_SOLVERS)
+    name = check_solver_name(solver, STEP_SOLVERS)
     V = as_float_matrix(V, "V", allow_1d=True)
     # The Z-term is constant in U: Z is c zero columns, only to give the problem its shape.
     prob = _problem(X, Y, None, modality_sizes, 0.0, lam2, c=V.shape[1])
@@ -202,7 +203,7 @@ def representation_learning(
     ``α = λ1 / (2n)`` (docs/mathematics.md §2). For λ1 at or above max_{i,j} 2‖X_{g_j}ᵀ z_i‖
     the minimiser is exactly zero and is returned as such (:mod:`~convexterrain.solvers.screening`).
     """
-    name = check_solver_name(solver, _STEP_SOLVERS)
+    name = check_solver_name(solver, STEP_SOLVERS)
     # With Y = 0 (one zero column) and U = 0 the V-step objective is exactly Eq. (3).
     prob = _problem(X, None, Z, modality_sizes, lam1, 0.0)
     return representation_on(prob, name, tol=tol, max_iter=max_iter, eps=eps, **options)

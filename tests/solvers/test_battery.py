@@ -13,6 +13,8 @@ import pytest
 import convexterrain as ct
 from convexterrain import solvers
 from convexterrain.solvers import SOLVERS, Solver, make_solver, representation_learning, solve
+from convexterrain.solvers.conic_solve import conic_not_applicable
+from convexterrain.solvers.steps import STEP_SOLVERS
 from convexterrain.tral import TRALProblem
 from convexterrain.tral.intercept import with_bias
 from convexterrain.verification import certify_partial_problem
@@ -147,13 +149,19 @@ def test_a_registered_toy_solver_is_picked_up_by_the_registry_and_the_checks(mon
 # ----------------------------------------------------------- Eq. (3) against skglm's GroupLasso
 
 
-@pytest.mark.parametrize("solver", ["clarabel", "mm", "fast"])
+@pytest.mark.parametrize("solver", STEP_SOLVERS)
 def test_eq3_agrees_with_skglm_group_lasso(solver):
     skglm = pytest.importorskip("skglm")
     X, _, Z, _ = _instance(3, n=80)
     n = X.shape[0]
     lam1 = 0.3 * ct.lambda_max(X, Z, SIZES)
+    if conic_not_applicable(solver, lam1, 0.0):  # OSQP: Eq. (3) with λ1 > 0 is a cone program
+        with pytest.raises(ValueError, match="quadratic programs only"):
+            representation_learning(X, Z, SIZES, lam1, solver)
+        return
     V = representation_learning(X, Z, SIZES, lam1, solver)
+    # SCS is a first-order conic solver stopped at 1e-7 (solvers/conic_solve.py); the others are exact.
+    rel, atol = (1e-6, 1e-4) if solver == "scs" else (1e-8, 1e-5)
     # Eq. (3) separates over the columns of Z; per column, ‖Xv − z‖² + λ1 Σ_j ‖v_gj‖ is
     # 2n times skglm's (1/2n)‖z − Xv‖² + α Σ_j ‖v_gj‖ with α = λ1 / (2n) (docs/mathematics.md §2).
     V_ref = np.column_stack([
@@ -165,10 +173,10 @@ def test_eq3_agrees_with_skglm_group_lasso(solver):
     def eq3(W):
         return float(np.sum((X @ W - Z) ** 2)) + lam1 * ct.tral.RNorm(SIZES).norm(W)
 
-    assert eq3(V) == pytest.approx(eq3(V_ref), rel=1e-8)
-    np.testing.assert_allclose(V, V_ref, atol=1e-5)
+    assert eq3(V) == pytest.approx(eq3(V_ref), rel=rel)
+    np.testing.assert_allclose(V, V_ref, atol=atol)
     rn = ct.tral.RNorm(SIZES)
-    assert np.array_equal(rn.block_norms(V_ref) == 0, rn.block_norms(V) < 1e-7)
+    assert np.array_equal(rn.block_norms(V_ref) == 0, rn.block_norms(V) < 1e2 * atol)
 
 
 def test_lambda_max_is_the_smallest_lam1_that_zeros_every_block():
@@ -178,7 +186,9 @@ def test_lambda_max_is_the_smallest_lam1_that_zeros_every_block():
     lmax = ct.lambda_max(X, Z, SIZES)
     # The R-norm's dual norm of the gradient 2XᵀZ at V = 0 (docs/mathematics.md §7).
     assert lmax == pytest.approx(2 * ct.tral.RNorm(SIZES).dual_norm(X.T @ Z), rel=1e-14)
-    for solver in ("clarabel", "mm", "fast"):
+    for solver in STEP_SOLVERS:
+        if conic_not_applicable(solver, lmax, 0.0):
+            continue
         assert not np.any(representation_learning(X, Z, SIZES, lmax, solver))
         below = representation_learning(X, Z, SIZES, 0.99 * lmax, solver)
         assert np.max(ct.tral.RNorm(SIZES).block_norms(below)) > 1e-6
