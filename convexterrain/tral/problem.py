@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_modality_sizes
-from .norms import ANorm, RNorm
+from .datafit import TRALDatafit
 from .objective import ObjectiveTerms, check_lambdas, objective_terms
+from .penalties import ANorm, RNorm
 from .stats import LeastSquaresData
 
 
@@ -41,10 +42,15 @@ class TRALProblem:
         lam1: float,
         lam2: float,
         form: str = "compressed",
+        *,
+        validated: bool = False,
     ) -> TRALProblem:
+        """Validate the arrays (unless ``validated``: they passed :func:`~.stats.check_arrays`),
+        the sizes and the λ's, and compute the least-squares data once."""
         if form not in ("compressed", "raw"):
             raise ValueError(f"form must be 'compressed' or 'raw', got {form!r}")
-        data = LeastSquaresData.compressed(X, Y, Z) if form == "compressed" else LeastSquaresData.raw(X, Y, Z)
+        build = LeastSquaresData.compressed if form == "compressed" else LeastSquaresData.raw
+        data = build(X, Y, Z, validated=validated)
         sizes = check_modality_sizes(modality_sizes, data.d)
         check_lambdas(lam1, lam2)
         return cls(data, sizes, float(lam1), float(lam2))
@@ -55,12 +61,19 @@ class TRALProblem:
         return self.data.d, self.data.c, self.data.r
 
     @property
+    def datafit(self) -> TRALDatafit:
+        """The smooth part ‖XV − Z‖² + ‖XVU − Y‖² (its value, gradients, Lipschitz constants)."""
+        return TRALDatafit(self.data)
+
+    @property
     def r_norm(self) -> RNorm:
-        return RNorm(self.modality_sizes)
+        """The penalty λ1 ‖V‖_R (Eq. 2)."""
+        return RNorm(self.modality_sizes, self.lam1)
 
     @property
     def a_norm(self) -> ANorm:
-        return ANorm(self.modality_sizes)
+        """The penalty λ2 ‖VU‖_A (Eq. 5)."""
+        return ANorm(self.modality_sizes, self.lam2)
 
     def terms(self, V: np.ndarray, U: np.ndarray) -> ObjectiveTerms:
         return objective_terms(V, U, self.data, self.modality_sizes, self.lam1, self.lam2)
