@@ -11,6 +11,13 @@ convergence    ``verification/convergence_study.py`` CSV (``gap``)        gap vs
 model ``.npz`` ``convexterrain fit --save`` model file                    modality importance (Fig. 6)
 predictions    ``convexterrain predict --out`` CSV (``row, run_id``)      predicted controls per row,
                                                                          shaded by predicted terrain
+tral-runs      ``reproduce tral`` ``runs.csv`` (per test run scores)     box plots of RMSE and ER per
+                                                                         method, the paper's mean ± std
+                                                                         beside them (Tables I-II)
+pu-maps        ``reproduce pu`` ``maps.npz``                             traversability maps: truth,
+                                                                         PNB and POS per track
+rtile          ``reproduce rtile`` ``results.json``                      planned paths (default and
+                                                                         RTILE) and prediction maps
 ============== ========================================================= ==========================
 
 Each drawer returns the numbers it drew, so tests can check the figure shows the file.
@@ -19,6 +26,7 @@ Each drawer returns the numbers it drew, so tests can check the figure shows the
 from __future__ import annotations
 
 import csv
+import json
 import os
 from pathlib import Path
 
@@ -27,7 +35,9 @@ import numpy as np
 from ._io import atomic_write
 from .errors import DataError
 
-KINDS = ("sweep", "convergence", "model", "predictions")
+KINDS = ("sweep", "convergence", "model", "predictions", "tral-runs", "pu-maps", "rtile")
+#: Columns of the TRAL reproduction's per-run scores (paper_repro/tral/results/runs.csv).
+TRAL_RUNS_COLUMNS = ("protocol", "fold", "held_out", "method", "run", "terrain", "rmse", "er_percent")
 
 
 def detect_kind(path: Path) -> str:
@@ -35,15 +45,37 @@ def detect_kind(path: Path) -> str:
     if not path.is_file():
         raise DataError(f"no results file at {path}")
     if path.suffix == ".npz":
-        return "model"
-    with open(path, newline="", encoding="utf-8") as fh:
-        header = next(csv.reader(fh), [])
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                names = set(z.files)
+        except Exception as exc:  # any unreadable archive is the same user error
+            raise DataError(f"{path}: not a readable .npz archive ({type(exc).__name__}: {exc})") from None
+        if "metadata" in names:
+            return "model"
+        if any(n.endswith("_ij") for n in names):
+            return "pu-maps"
+        raise DataError(f"{path}: an .npz that is neither a model file nor PU maps (members {sorted(names)[:6]})")
+    if path.suffix == ".json":
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise DataError(f"{path}: not valid JSON ({exc})") from None
+        if isinstance(doc, dict) and {"test3", "test4"} <= set(doc):
+            return "rtile"
+        raise DataError(f"{path}: not a results file that convexterrain plot knows (a JSON without test3/test4)")
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            header = next(csv.reader(fh), [])
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise DataError(f"{path}: not a CSV results file ({exc})") from None
     if header[:1] == ["task_id"]:
         return "sweep"
     if {"problem", "solver", "iteration", "gap"} <= set(header):
         return "convergence"
     if header[:3] == ["row", "run_id", "terrain"]:
         return "predictions"
+    if tuple(header) == TRAL_RUNS_COLUMNS:
+        return "tral-runs"
     raise DataError(f"{path}: not a results file that convexterrain plot knows (header {','.join(header[:6])}...)")
 
 
@@ -152,6 +184,217 @@ def plot_predictions(path: Path, out: Path) -> tuple[Path, dict]:
     return _save(fig, out), {"controls": controls, "values": values, "terrains": names}
 
 
+def _float(value: str, path: Path, what: str) -> float:
+    try:
+        v = float(value)
+    except ValueError:
+        raise DataError(f"{path}: {what} {value!r} is not a number") from None
+    if not np.isfinite(v):
+        raise DataError(f"{path}: {what} is {value}")
+    return v
+
+
+def _paper_numbers(path: Path) -> dict[tuple[str, str], tuple[float, float, float, float]]:
+    """(protocol, method) -> (rmse mean, std, ER mean, std) from ``paper_numbers.csv`` beside the runs file."""
+    beside = path.with_name("paper_numbers.csv")
+    if not beside.is_file():
+        return {}
+    with open(beside, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    keys = ("rmse_mean", "rmse_std", "er_percent_mean", "er_percent_std")
+    try:
+        return {(r["protocol"], r["method"]): tuple(_float(r[k], beside, k) for k in keys) for r in rows}
+    except KeyError as exc:
+        raise DataError(f"{beside}: no column {exc}") from None
+
+
+def plot_tral_runs(path: Path, out: Path) -> tuple[Path, dict]:
+    """Box plots over test runs of each method's RMSE and ER (TRAL paper Tables I-II, Sec. V-C/D), with the
+    paper's mean ± std drawn beside each box when ``paper_numbers.csv`` is in the same folder."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise DataError(f"{path}: no per-run scores")
+    scores: dict[str, dict[str, dict[str, list[float]]]] = {}
+    for k, r in enumerate(rows, start=2):
+        m = scores.setdefault(r["protocol"], {}).setdefault(r["method"], {"rmse": [], "er_percent": []})
+        m["rmse"].append(_float(r["rmse"], path, f"line {k}: rmse"))
+        m["er_percent"].append(_float(r["er_percent"], path, f"line {k}: er_percent"))
+    paper = _paper_numbers(path)
+    known = ("familiar", "unfamiliar")
+    protocols = [p for p in known if p in scores] + sorted(set(scores) - set(known))
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, len(protocols), figsize=(6.5 * len(protocols), 7.5), squeeze=False)
+    for col, protocol in enumerate(protocols):
+        methods = list(scores[protocol])  # the file's order: baselines first, then the TRAL variants
+        x = np.arange(1, len(methods) + 1)
+        for row, (metric, label, offset) in enumerate((("rmse", "RMSE of v (m/s)", 0), ("er_percent", "ER (%)", 2))):
+            ax = axes[row, col]
+            ax.boxplot([scores[protocol][m][metric] for m in methods], positions=x - 0.15, widths=0.25)
+            ref = [paper.get((protocol, m)) for m in methods]
+            have = [i for i, v in enumerate(ref) if v is not None]
+            if have:
+                ax.errorbar(x[have] + 0.2, [ref[i][offset] for i in have], yerr=[ref[i][offset + 1] for i in have],
+                            fmt="s", color="tab:red", ms=4, capsize=3, label="paper: mean ± std")
+                ax.legend(fontsize=8, loc="upper right")
+            ax.set_xticks(x, methods, rotation=25, ha="right", fontsize=8)
+            ax.set_ylabel(label)
+            ax.grid(True, axis="y", alpha=0.3)
+            if row == 0:
+                n = len(next(iter(scores[protocol].values()))["rmse"])
+                ax.set_title(f"{protocol} terrains ({n} test runs per method)", fontsize=10)
+    fig.suptitle(f"TRAL Sec. V: per-run scores ({path.name}); boxes ours, squares the paper's", fontsize=10)
+    fig.tight_layout()
+    drawn = {"protocols": protocols, "methods": {p: list(scores[p]) for p in protocols}, "scores": scores,
+             "paper": paper}
+    return _save(fig, out), drawn
+
+
+def _pu_routes(path: Path) -> dict[str, dict[str, np.ndarray]]:
+    """The tracks of a PU ``maps.npz``: route -> {"ij", "truth", classifier name -> p(traversable)}, checked."""
+    _check_uncompressed(path)
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    out = {}
+    for key in sorted(k for k in arrays if k.endswith("_ij")):
+        route = key[:-3]
+        ij = arrays[key]
+        if ij.ndim != 2 or ij.shape[1] != 2 or ij.dtype.kind not in "iu" or ij.shape[0] == 0:
+            raise DataError(f"{path}: {key} must be a non-empty (n, 2) integer array of cells, got {ij.dtype} "
+                            f"{ij.shape}")
+        span = ij.max(axis=0) - ij.min(axis=0) + 1
+        if np.any(span > 4096):  # a local map is 20 m at 0.5 m; a damaged file must not allocate gigabytes
+            raise DataError(f"{path}: {key} spans {span.tolist()} cells")
+        n = ij.shape[0]
+        track = {"ij": ij}
+        for name, arr in arrays.items():
+            if not name.startswith(route + "_") or name == key or name in (route + "_labelled", route + "_aerial"):
+                continue
+            label = name[len(route) + 1:]
+            if arr.shape != (n,) or arr.dtype.kind not in "bf":
+                raise DataError(f"{path}: {name} must be ({n},) booleans or probabilities, got {arr.dtype} {arr.shape}")
+            v = arr.astype(float)
+            if not np.all((v >= 0) & (v <= 1)):
+                raise DataError(f"{path}: {name} has values outside [0, 1]")
+            track[label] = v
+        if "truth" not in track:
+            raise DataError(f"{path}: track {route} has no {route}_truth")
+        out[route] = track
+    if not out:
+        raise DataError(f"{path}: no traversability map (no *_ij member)")
+    return out
+
+
+def _check_uncompressed(path: Path) -> None:
+    from .data.dataset import MAX_LOAD_BYTES, _check_uncompressed_size
+
+    _check_uncompressed_size(path, MAX_LOAD_BYTES)
+
+
+def plot_pu_maps(path: Path, out: Path) -> tuple[Path, dict]:
+    """Traversability maps of the PU reproduction (PU paper Figs. 4-5): for each drawn local map the ground
+    truth and each classifier's decision p(traversable) > 0.5, green traversable, red not, white unobserved."""
+    routes = _pu_routes(path)
+    width = max(len(t) - 1 for t in routes.values())
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(routes), width, figsize=(3.8 * width, 3.8 * len(routes)), squeeze=False)
+    drawn: dict = {"routes": list(routes), "traversable_fraction": {}}
+    for row, (route, track) in enumerate(routes.items()):
+        ij = track["ij"]
+        lo = ij.min(axis=0)
+        shape = tuple(ij.max(axis=0) - lo + 1)
+        names = ["truth"] + [k for k in track if k not in ("ij", "truth")]
+        drawn["traversable_fraction"][route] = {}
+        for col, name in enumerate(names):
+            yes = track[name] > 0.5
+            rgb = np.ones(shape + (3,))
+            rgb[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = np.where(yes[:, None], (0.2, 0.7, 0.2), (0.85, 0.2, 0.2))
+            ax = axes[row, col]
+            ax.imshow(rgb.transpose(1, 0, 2), origin="lower")
+            agree = "" if name == "truth" else f", {np.mean(yes == (track['truth'] > 0.5)):.0%} agree with truth"
+            ax.set_title(f"{route}: {name}{agree}", fontsize=9)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            drawn["traversable_fraction"][route][name] = float(np.mean(yes))
+        for col in range(len(names), width):
+            axes[row, col].axis("off")
+    fig.suptitle(f"traversability maps ({path.name}); green: traversable, red: not, white: unobserved",
+                 fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out), drawn
+
+
+def _points(value: object, what: str, path: Path) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DataError(f"{path}: {what} is not an array of numbers") from None
+    if a.ndim != 2 or a.size == 0 or not np.all(np.isfinite(a)):
+        raise DataError(f"{path}: {what} must be a non-empty finite 2-D array, got shape {a.shape}")
+    return a
+
+
+def plot_rtile(path: Path, out: Path) -> tuple[Path, dict]:
+    """RTILE Tests 3 and 4 (RTILE paper Figs. 18-21): the default (straight) and RTILE paths of every
+    repetition, and the last RTILE run's prediction map (Σ r_p per G_l cell). Patches of carpet / grass and
+    the map's metric extent come from the file's ``layout`` (written by ``reproduce rtile``); a file without
+    it is drawn in cell indices."""
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    layout = doc.get("layout") or {}
+    tests = [t for t in ("test3", "test4") if t in doc]
+    plt = _pyplot()
+    from matplotlib.patches import Rectangle
+
+    fig, axes = plt.subplots(len(tests), 2, figsize=(14, 4.6 * len(tests)), squeeze=False)
+    drawn: dict = {"tests": tests, "paths": {}, "map_shape": {}}
+    for row, test in enumerate(tests):
+        runs, lay = doc[test], layout.get(test, {})
+        if not isinstance(runs, dict) or not all(isinstance(runs.get(k), list) for k in ("default", "rtile")):
+            raise DataError(f"{path}: {test} must hold the lists 'default' and 'rtile'")
+        patches = [_points([p], f"layout.{test}.patches", path)[0] for p in lay.get("patches", [])]
+        ax = axes[row, 0]
+        for x0, x1, y0, y1 in patches:
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.25, lw=0))
+        drawn["paths"][test] = {}
+        for kind, colour in (("default", "tab:red"), ("rtile", "tab:blue")):
+            for i, r in enumerate(runs[kind]):
+                p = _points(r.get("path") if isinstance(r, dict) else None, f"{test}.{kind}[{i}].path", path)
+                if p.shape[1] != 2:
+                    raise DataError(f"{path}: {test}.{kind}[{i}].path must be (k, 2) positions, got {p.shape}")
+                ax.plot(p[:, 0], p[:, 1], color=colour, lw=1, label=f"{kind} ({len(runs[kind])} runs)" if i == 0
+                        else None)
+            drawn["paths"][test][kind] = len(runs[kind])
+        if lay.get("area"):
+            x0, x1, y0, y1 = _points([lay["area"]], f"layout.{test}.area", path)[0]
+            ax.set_xlim(x0, x1)
+            ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title(f"{test}: planned paths; green: carpet / grass", fontsize=9)
+        ax.legend(fontsize=8, loc="lower right")
+        ax = axes[row, 1]
+        last = runs["rtile"][-1] if runs["rtile"] else {}
+        if "prediction_map" not in last:
+            ax.axis("off")
+            continue
+        lam = _points(last["prediction_map"], f"{test}.rtile[-1].prediction_map", path)
+        extent = lay.get("map_extent")
+        vmax = max(float(np.abs(lam).max()), 1e-9)
+        im = ax.imshow(lam.T, origin="lower", cmap="BrBG", vmin=-vmax, vmax=vmax,
+                       extent=tuple(_points([extent], "layout map_extent", path)[0]) if extent else None)
+        for x0, x1, y0, y1 in patches if extent else ():
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="k", lw=0.8, ls="--"))
+        ax.set_xlabel("x [m]" if extent else "G_l cell i")
+        ax.set_ylabel("y [m]" if extent else "G_l cell j")
+        ax.set_title(f"{test}: prediction map of the last RTILE run (Σ r_p per G_l cell)", fontsize=9)
+        fig.colorbar(im, ax=ax, shrink=0.8)
+        drawn["map_shape"][test] = lam.shape
+    fig.suptitle(f"RTILE Tests 3-4 ({path.name})", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out), drawn
+
+
 def plot_results(path: str | os.PathLike, out: str | os.PathLike | None = None,
                  kind: str | None = None) -> tuple[Path, dict]:
     """Draw the figure of a results file to ``out`` (default: beside it, ``.png``).
@@ -162,6 +405,8 @@ def plot_results(path: str | os.PathLike, out: str | os.PathLike | None = None,
         The PNG written and the numbers drawn.
     """
     path = Path(path)
+    if not path.is_file():
+        raise DataError(f"no results file at {path}")
     kind = kind or detect_kind(path)
     if kind not in KINDS:
         raise DataError(f"unknown plot kind {kind!r}; choose one of {', '.join(KINDS)}")
@@ -170,4 +415,12 @@ def plot_results(path: str | os.PathLike, out: str | os.PathLike | None = None,
         from .verification.study import plot_from_csv
 
         return plot_from_csv(path, out), {}
-    return {"sweep": plot_sweep, "model": plot_model, "predictions": plot_predictions}[kind](path, out)
+    drawers = {"sweep": plot_sweep, "model": plot_model, "predictions": plot_predictions, "tral-runs": plot_tral_runs,
+               "pu-maps": plot_pu_maps, "rtile": plot_rtile}
+    try:
+        return drawers[kind](path, out)
+    except DataError:
+        raise
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError, OSError, UnicodeDecodeError, csv.Error,
+            json.JSONDecodeError) as exc:  # a file of the wrong kind for --kind, or damaged: one clear line
+        raise DataError(f"{path}: cannot draw it as {kind!r} ({type(exc).__name__}: {exc})") from None

@@ -248,6 +248,18 @@ def tables_text(res: dict, summary: dict) -> str:
     return "\n".join(out)
 
 
+def layout() -> dict:
+    """Carpet / grass patches, drawn area and prediction-map extent (metres) of Tests 3 and 4."""
+    from .rtile_agent import CELL_SIZE
+
+    out = {}
+    for test, patches, area in (("test3", TEST3_PATCHES, TEST3_AREA), ("test4", TEST4_PATCHES, TEST4_AREA)):
+        a = Area.around(*area)
+        out[test] = {"patches": [list(box) for _, box in patches], "area": list(area),
+                     "map_extent": [a.i0 * CELL_SIZE, a.i1 * CELL_SIZE, a.j0 * CELL_SIZE, a.j1 * CELL_SIZE]}
+    return out
+
+
 def draw_figures(results_path: Path, out: Path) -> list[Path]:
     """Figs. 18–21 from the saved results file: the paths, and the final prediction maps."""
     import matplotlib
@@ -376,6 +388,7 @@ def run(args: argparse.Namespace) -> int:
             res[test][kind].append(fn(what, args.seed, kind == "rtile", args.inference))
     summary = summarise(res)
     res["summary"] = summary
+    res["layout"] = layout()  # what `convexterrain plot results.json` needs to draw the patches and map extent
     paper = {"table3": PAPER_TABLE3, "table4": PAPER_TABLE4, "table5": PAPER_TABLE5}
     atomic_write(out / "paper_numbers.json", lambda fh: json.dump(paper, fh, indent=1), binary=False)
     results_path = out / "results.json"
