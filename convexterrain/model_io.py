@@ -30,7 +30,11 @@ a key, has JSON that does not parse, or arrays whose shapes disagree raises
 timings) is not stored; everything ``predict`` and ``modality_importance_`` need is.
 
 Other estimators join with :func:`register_model` (their fitted array and scalar attribute
-names, and a shape check), and ``save_model`` / ``load_model`` then serve them unchanged.
+names, and a shape check), and ``save_model`` / ``load_model`` then serve them unchanged. The
+TRAL paper's baselines (NoChar, LfD, SMAL) and the PU learners (PositiveNaiveBayes,
+ElkanNoto) are registered in :mod:`convexterrain.baseline_models`, which says what their files
+hold. RTILE is not a model file: it is an online agent whose state is the rover's growing
+class maps and planner, learnt while it drives (``reproduce rtile``), not a fit of (X, Y).
 """
 
 from __future__ import annotations
@@ -65,6 +69,11 @@ class ModelSpec:
     check : ``check(estimator) -> str | None``: a message when the loaded attributes are
         inconsistent (shapes), else None.
     restore : ``restore(estimator)``: recompute derived attributes after loading.
+    pack : ``pack(estimator) -> {name: ndarray}`` with exactly the names of ``arrays``, for an
+        estimator whose fitted state is not plain array attributes (e.g. a scikit-learn
+        object inside it); without it each array is ``getattr(estimator, name)``.
+    unpack : ``unpack(estimator, arrays) -> str | None``, the inverse of ``pack``: check the
+        arrays (a message when inconsistent) and set the fitted state from them.
     """
 
     cls: type
@@ -72,12 +81,16 @@ class ModelSpec:
     scalars: tuple[str, ...]
     check: Callable[[object], str | None] | None = None
     restore: Callable[[object], None] | None = None
+    pack: Callable[[object], dict[str, np.ndarray]] | None = None
+    unpack: Callable[[object, dict[str, np.ndarray]], str | None] | None = None
 
 
 _REGISTRY: dict[str, ModelSpec] = {}
 #: Estimator name -> module that registers it on import (so a file can be loaded before
 #: that module was imported by hand).
-_MODULES: dict[str, str] = {"TRAL": "convexterrain.model_io"}
+_MODULES: dict[str, str] = {"TRAL": "convexterrain.model_io",
+                            **{name: "convexterrain.baseline_models" for name in
+                               ("NoChar", "LfD", "SMAL", "PositiveNaiveBayes", "ElkanNoto")}}
 
 
 def register_model(name: str, spec: ModelSpec, module: str | None = None) -> None:
@@ -92,6 +105,9 @@ def register_model(name: str, spec: ModelSpec, module: str | None = None) -> Non
 
 
 def _spec_for(estimator: object) -> tuple[str, ModelSpec]:
+    module = _MODULES.get(type(estimator).__name__)
+    if type(estimator).__name__ not in _REGISTRY and module is not None:
+        importlib.import_module(module)  # registers the formats of that module's estimators
     for name, spec in _REGISTRY.items():
         if type(estimator) is spec.cls:
             return name, spec
@@ -139,10 +155,11 @@ def save_model(estimator: object, path: str | os.PathLike, *, modality_names: Se
         Unfitted or unregistered estimator, names of the wrong length, metadata that is not JSON.
     """
     name, spec = _spec_for(estimator)
-    missing = [a for a in spec.arrays + spec.scalars if not hasattr(estimator, a)]
+    missing = [a for a in (spec.scalars if spec.pack else spec.arrays + spec.scalars) if not hasattr(estimator, a)]
     if missing:
         raise DataError(f"this {name} is not fitted (no {', '.join(missing)}); call fit first")
-    arrays = {a: np.asarray(getattr(estimator, a)) for a in spec.arrays}
+    arrays = ({a: np.asarray(v) for a, v in spec.pack(estimator).items()} if spec.pack
+              else {a: np.asarray(getattr(estimator, a)) for a in spec.arrays})
     for a, arr in arrays.items():
         if arr.dtype.kind not in "biuf":
             raise DataError(f"{name}.{a} has dtype {arr.dtype}; only numeric arrays are stored")
@@ -255,10 +272,15 @@ def _load_model(path: Path) -> LoadedModel:
         arr = contents[a]
         if arr.dtype.kind not in "biuf" or (arr.dtype.kind == "f" and not np.all(np.isfinite(arr))):
             raise DataError(f"{path}: array {a} is not finite numeric data")
-        setattr(est, a, arr)
+        if arr.dtype.kind == "f" and arr.size and float(np.max(np.abs(arr))) > MAX_MAGNITUDE:
+            raise DataError(f"{path}: array {a} has entries above {MAX_MAGNITUDE:g} in magnitude")
+        if not spec.unpack:
+            setattr(est, a, arr)
     for a in spec.scalars:
         setattr(est, a, fitted[a])
-    problem = spec.check(est) if spec.check else None
+    problem = spec.unpack(est, {a: contents[a] for a in spec.arrays}) if spec.unpack else None
+    if problem is None and spec.check:
+        problem = spec.check(est)
     if problem:
         raise DataError(f"{path}: inconsistent {name} model: {problem}")
     if spec.restore:

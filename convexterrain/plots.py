@@ -144,6 +144,8 @@ def plot_model(path: Path, out: Path) -> tuple[Path, dict]:
     from .model_io import load_model
 
     m = load_model(path)
+    if not hasattr(m.estimator, "modality_importance_"):
+        raise DataError(f"{path}: a {m.metadata['estimator']} model has no modality importance (Fig. 6 is TRAL's)")
     imp = m.estimator.modality_importance_
     names = m.modality_names or [f"m{k}" for k in range(len(imp["terrain"]))]
     plt = _pyplot()
@@ -174,7 +176,7 @@ def plot_predictions(path: Path, out: Path) -> tuple[Path, dict]:
     for ax, k in zip(axes[:, 0], range(len(controls))):
         for j, name in enumerate(names):
             sel = np.array([t == name for t in terrain])
-            ax.scatter(idx[sel], values[sel, k], s=6, color=colours(j % 10), label=name)
+            ax.scatter(idx[sel], values[sel, k], s=6, color=colours(j % 10), label=name or "no terrain predicted")
         ax.set_ylabel(controls[k], fontsize=8)
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(title="predicted terrain", fontsize=7, ncol=min(5, len(names)))
@@ -250,11 +252,21 @@ def plot_tral_runs(path: Path, out: Path) -> tuple[Path, dict]:
     return _save(fig, out), drawn
 
 
-def _pu_routes(path: Path) -> dict[str, dict[str, np.ndarray]]:
-    """The tracks of a PU ``maps.npz``: route -> {"ij", "truth", classifier name -> p(traversable)}, checked."""
-    _check_uncompressed(path)
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
+def read_pu_maps(path: str | os.PathLike) -> dict[str, dict[str, np.ndarray]]:
+    """The tracks of a PU ``maps.npz``: route -> {"ij", "truth", classifier name -> p(traversable)}, checked
+    (never unpickles; a damaged file is a :class:`DataError`)."""
+    path = Path(path)
+    try:
+        _check_uncompressed(path)
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except DataError:
+        raise
+    except Exception as exc:  # zip, npy header or pickle refusal: all the same bad file
+        raise DataError(f"{path}: not a readable .npz of maps ({type(exc).__name__}: {exc})") from None
+    raw = sorted(k for k, v in arrays.items() if not isinstance(v, np.ndarray))
+    if raw:
+        raise DataError(f"{path}: member(s) {raw} are not numpy arrays")
     out = {}
     for key in sorted(k for k in arrays if k.endswith("_ij")):
         route = key[:-3]
@@ -294,7 +306,7 @@ def _check_uncompressed(path: Path) -> None:
 def plot_pu_maps(path: Path, out: Path) -> tuple[Path, dict]:
     """Traversability maps of the PU reproduction (PU paper Figs. 4-5): for each drawn local map the ground
     truth and each classifier's decision p(traversable) > 0.5, green traversable, red not, white unobserved."""
-    routes = _pu_routes(path)
+    routes = read_pu_maps(path)
     width = max(len(t) - 1 for t in routes.values())
     plt = _pyplot()
     fig, axes = plt.subplots(len(routes), width, figsize=(3.8 * width, 3.8 * len(routes)), squeeze=False)
@@ -334,59 +346,105 @@ def _points(value: object, what: str, path: Path) -> np.ndarray:
     return a
 
 
+#: Largest results JSON read (the committed full RTILE run is about 1 MB).
+MAX_JSON_BYTES = 256 * 2**20
+
+
+def read_rtile_results(path: str | os.PathLike) -> dict:
+    """The checked content of an RTILE ``results.json``: per test, the ``default`` and ``rtile`` paths
+    ((k, 2) arrays, metres), the last RTILE run's ``prediction_map`` (2-D array or None) and the ``layout``
+    (``patches`` as (x0, x1, y0, y1) rows, ``area``, ``map_extent``; absent in files written before it was
+    saved). Raises :class:`DataError` naming what is wrong."""
+    path = Path(path)
+    if path.stat().st_size > MAX_JSON_BYTES:
+        raise DataError(f"{path}: {path.stat().st_size} bytes, more than the {MAX_JSON_BYTES} read")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise DataError(f"{path}: not valid JSON ({type(exc).__name__})") from None
+    if not isinstance(doc, dict) or not {"test3", "test4"} & set(doc):
+        raise DataError(f"{path}: not an RTILE results file (no test3 / test4)")
+    layout = doc.get("layout") or {}
+    if not isinstance(layout, dict):
+        raise DataError(f"{path}: layout must be an object")
+    out = {}
+    for test in (t for t in ("test3", "test4") if t in doc):
+        runs, lay = doc[test], layout.get(test) or {}
+        if not isinstance(runs, dict) or not all(isinstance(runs.get(k), list) for k in ("default", "rtile")):
+            raise DataError(f"{path}: {test} must hold the lists 'default' and 'rtile'")
+        if not isinstance(lay, dict):
+            raise DataError(f"{path}: layout.{test} must be an object")
+        entry: dict = {"prediction_map": None, "layout": {}}
+        for kind in ("default", "rtile"):
+            entry[kind] = []
+            for i, r in enumerate(runs[kind]):
+                p = _points(r.get("path") if isinstance(r, dict) else None, f"{test}.{kind}[{i}].path", path)
+                if p.shape[1] != 2:
+                    raise DataError(f"{path}: {test}.{kind}[{i}].path must be (k, 2) positions, got {p.shape}")
+                entry[kind].append(p)
+        last = runs["rtile"][-1] if runs["rtile"] else {}
+        if "prediction_map" in last:
+            entry["prediction_map"] = _points(last["prediction_map"], f"{test}.rtile[-1].prediction_map", path)
+        if lay.get("patches") is not None:
+            patches = _points(lay["patches"], f"layout.{test}.patches", path)
+            if patches.shape[1] != 4:
+                raise DataError(f"{path}: layout.{test}.patches must be (x0, x1, y0, y1) rows")
+            entry["layout"]["patches"] = patches
+        for key in ("area", "map_extent"):
+            if lay.get(key) is not None:
+                box = _points([lay[key]], f"layout.{test}.{key}", path)
+                if box.shape != (1, 4) or box[0, 0] >= box[0, 1] or box[0, 2] >= box[0, 3]:
+                    raise DataError(f"{path}: layout.{test}.{key} must be x0 < x1, y0 < y1")
+                entry["layout"][key] = box[0]
+        out[test] = entry
+    return out
+
+
 def plot_rtile(path: Path, out: Path) -> tuple[Path, dict]:
     """RTILE Tests 3 and 4 (RTILE paper Figs. 18-21): the default (straight) and RTILE paths of every
     repetition, and the last RTILE run's prediction map (Σ r_p per G_l cell). Patches of carpet / grass and
     the map's metric extent come from the file's ``layout`` (written by ``reproduce rtile``); a file without
     it is drawn in cell indices."""
-    doc = json.loads(path.read_text(encoding="utf-8"))
-    layout = doc.get("layout") or {}
-    tests = [t for t in ("test3", "test4") if t in doc]
+    res = read_rtile_results(path)
     plt = _pyplot()
     from matplotlib.patches import Rectangle
 
-    fig, axes = plt.subplots(len(tests), 2, figsize=(14, 4.6 * len(tests)), squeeze=False)
-    drawn: dict = {"tests": tests, "paths": {}, "map_shape": {}}
-    for row, test in enumerate(tests):
-        runs, lay = doc[test], layout.get(test, {})
-        if not isinstance(runs, dict) or not all(isinstance(runs.get(k), list) for k in ("default", "rtile")):
-            raise DataError(f"{path}: {test} must hold the lists 'default' and 'rtile'")
-        patches = [_points([p], f"layout.{test}.patches", path)[0] for p in lay.get("patches", [])]
+    fig, axes = plt.subplots(len(res), 2, figsize=(14, 4.6 * len(res)), squeeze=False)
+    drawn: dict = {"tests": list(res), "paths": {}, "map_shape": {}}
+    for row, (test, entry) in enumerate(res.items()):
+        lay = entry["layout"]
+        patches = lay.get("patches", np.zeros((0, 4)))
         ax = axes[row, 0]
         for x0, x1, y0, y1 in patches:
             ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="tab:green", alpha=0.25, lw=0))
         drawn["paths"][test] = {}
         for kind, colour in (("default", "tab:red"), ("rtile", "tab:blue")):
-            for i, r in enumerate(runs[kind]):
-                p = _points(r.get("path") if isinstance(r, dict) else None, f"{test}.{kind}[{i}].path", path)
-                if p.shape[1] != 2:
-                    raise DataError(f"{path}: {test}.{kind}[{i}].path must be (k, 2) positions, got {p.shape}")
-                ax.plot(p[:, 0], p[:, 1], color=colour, lw=1, label=f"{kind} ({len(runs[kind])} runs)" if i == 0
+            for i, p in enumerate(entry[kind]):
+                ax.plot(p[:, 0], p[:, 1], color=colour, lw=1, label=f"{kind} ({len(entry[kind])} runs)" if i == 0
                         else None)
-            drawn["paths"][test][kind] = len(runs[kind])
-        if lay.get("area"):
-            x0, x1, y0, y1 = _points([lay["area"]], f"layout.{test}.area", path)[0]
-            ax.set_xlim(x0, x1)
-            ax.set_ylim(y0, y1)
+            drawn["paths"][test][kind] = len(entry[kind])
+        if "area" in lay:
+            ax.set_xlim(*lay["area"][:2])
+            ax.set_ylim(*lay["area"][2:])
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_title(f"{test}: planned paths; green: carpet / grass", fontsize=9)
-        ax.legend(fontsize=8, loc="lower right")
+        if any(entry[k] for k in ("default", "rtile")):
+            ax.legend(fontsize=8, loc="lower right")
         ax = axes[row, 1]
-        last = runs["rtile"][-1] if runs["rtile"] else {}
-        if "prediction_map" not in last:
+        lam = entry["prediction_map"]
+        if lam is None:
             ax.axis("off")
             continue
-        lam = _points(last["prediction_map"], f"{test}.rtile[-1].prediction_map", path)
         extent = lay.get("map_extent")
         vmax = max(float(np.abs(lam).max()), 1e-9)
         im = ax.imshow(lam.T, origin="lower", cmap="BrBG", vmin=-vmax, vmax=vmax,
-                       extent=tuple(_points([extent], "layout map_extent", path)[0]) if extent else None)
-        for x0, x1, y0, y1 in patches if extent else ():
+                       extent=None if extent is None else tuple(extent))
+        for x0, x1, y0, y1 in patches if extent is not None else ():
             ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="k", lw=0.8, ls="--"))
-        ax.set_xlabel("x [m]" if extent else "G_l cell i")
-        ax.set_ylabel("y [m]" if extent else "G_l cell j")
+        ax.set_xlabel("x [m]" if extent is not None else "G_l cell i")
+        ax.set_ylabel("y [m]" if extent is not None else "G_l cell j")
         ax.set_title(f"{test}: prediction map of the last RTILE run (Σ r_p per G_l cell)", fontsize=9)
         fig.colorbar(im, ax=ax, shrink=0.8)
         drawn["map_shape"][test] = lam.shape

@@ -10,20 +10,33 @@ Results are a CSV file, one row per finished task, appended and flushed **as soo
 finishes**, and a JSON manifest beside it (``NAME.manifest.json``: the grid, the dataset's
 fingerprint, package versions, git revision). Rerunning the same sweep on the same file skips
 the tasks already in it, so an interrupted sweep resumes where it stopped; a different grid or
-dataset on an existing file is refused. A task that raises is recorded with ``status=failed``
-and its error, and the others go on; a failed task counts as done on resume (delete its row to
-run it again).
+dataset on an existing file is refused. A task that raises is recorded with ``status=failed``,
+its error and its parameters, and the others go on; on resume a failed task is **run again**
+(its failed row stays in the file as a record; a task's result is its last row, and only
+``status=ok`` rows count as done). Interrupting a sweep (Ctrl-C) cancels the tasks not yet
+finished, on joblib or Dask, and keeps every row already written.
 
-Methods are names in :data:`METHODS`: ``tral:<solver>`` for TRAL with each solver. A baseline
-joins with :func:`register_method` and a factory ``(lam1, lam2, seed, max_iter) -> estimator``
-whose estimator has ``fit(X, Y, terrain, modality_sizes)`` and ``predict(X)`` (and, optionally,
-``predict_terrain(X)`` and ``objective_`` / ``n_iter_`` / ``converged_``).
+The results file is CSV (the standard library's ``csv``): appending one row and syncing it is
+what resuming needs, and Parquet files cannot be appended to row by row without rewriting
+them, so no Parquet writer (nor a pyarrow dependency) is offered; ``pandas.read_csv`` reads the
+file.
+
+Methods are names in :data:`METHODS`: ``tral:<solver>`` for TRAL with each solver, and the TRAL
+paper's baselines ``nochar``, ``lfd`` and ``smal`` (:mod:`convexterrain.baselines`) at their
+default hyper-parameters, on the features as given. A λ a method does not have is not swept:
+its tasks run once with that λ recorded as 0 (``nochar`` and ``lfd`` have neither, ``smal``'s
+Eq. (3) perception weight is λ1). A method joins with :func:`register_method` and a factory
+``(lam1, lam2, seed, max_iter) -> estimator`` whose estimator has ``fit(X, Y, terrain,
+modality_sizes)`` and ``predict(X)`` (and, optionally, ``predict_terrain(X)`` and ``objective_``
+/ ``n_iter_`` / ``converged_``); when ``fit``, ``predict`` or ``predict_terrain`` take a
+``run_ids`` keyword (SMAL's windows and HMM follow each run) they are given the rows' runs.
 """
 
 from __future__ import annotations
 
 import csv
 import hashlib
+import inspect
 import itertools
 import json
 import math
@@ -55,13 +68,38 @@ def _tral_factory(solver: str) -> Callable:
     return make
 
 
+def _nochar(lam1: float, lam2: float, seed: int, max_iter: int):
+    from .baselines.nochar import NoChar
+
+    return NoChar()  # lbfgs keeps its own iteration limit: max_iter is TRAL's budget
+
+
+def _lfd(lam1: float, lam2: float, seed: int, max_iter: int):
+    from .baselines.lfd import LfD
+
+    return LfD(random_state=seed)  # the seed also draws the mixture's initialisation
+
+
+def _smal(lam1: float, lam2: float, seed: int, max_iter: int):
+    from .baselines.smal import SMAL
+
+    return SMAL(lam=lam1)
+
+
 #: Method name -> factory ``(lam1, lam2, seed, max_iter) -> unfitted estimator``.
 METHODS: dict[str, Callable] = {f"tral:{s}": _tral_factory(s) for s in ("mm", "paper", "alternating", "fast")}
+METHODS.update(nochar=_nochar, lfd=_lfd, smal=_smal)
+#: Method name -> the λ it has (a λ not listed is not swept for it; recorded as 0).
+LAMBDAS: dict[str, tuple[str, ...]] = {"nochar": (), "lfd": (), "smal": ("lam1",)}
 
 
-def register_method(name: str, factory: Callable) -> None:
-    """Add a method to :data:`METHODS` (see the module docstring for the factory's contract)."""
+def register_method(name: str, factory: Callable, lambdas: tuple[str, ...] = ("lam1", "lam2")) -> None:
+    """Add a method to :data:`METHODS` (see the module docstring for the factory's contract).
+
+    ``lambdas`` names the λ the method has; the others are not swept for it.
+    """
     METHODS[name] = factory
+    LAMBDAS[name] = tuple(lambdas)
 
 
 @dataclass(frozen=True)
@@ -106,9 +144,14 @@ class Grid:
             raise DataError(f"max_iter must be a positive integer, got {self.max_iter!r}")
 
     def tasks(self) -> list[Task]:
-        return [Task(m, float(a), float(b), f, int(s))
-                for m, a, b, s, f in itertools.product(self.methods, self.lam1, self.lam2, self.seeds,
-                                                       range(self.folds))]
+        out = []
+        for m in self.methods:
+            has = LAMBDAS.get(m, ("lam1", "lam2"))
+            lam1 = self.lam1 if "lam1" in has else (0.0,)
+            lam2 = self.lam2 if "lam2" in has else (0.0,)
+            out += [Task(m, float(a), float(b), f, int(s))
+                    for a, b, s, f in itertools.product(lam1, lam2, self.seeds, range(self.folds))]
+        return out
 
     def as_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -138,6 +181,15 @@ def columns(control_names: Sequence[str]) -> list[str]:
             "terrain_accuracy", "wall_time_s"]
 
 
+def call_with_runs(method: Callable, run_ids: np.ndarray, *args: object):
+    """``method(*args)``, with ``run_ids=`` when the method takes it (SMAL follows each run)."""
+    try:
+        takes = "run_ids" in inspect.signature(method).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        takes = False
+    return method(*args, run_ids=run_ids) if takes else method(*args)
+
+
 def run_task(data: dict, task: Task, max_iter: int, folds: int) -> dict:
     """Fit ``task.method`` on the training runs of ``task.fold`` and score it on the test runs.
 
@@ -155,13 +207,15 @@ def run_task(data: dict, task: Task, max_iter: int, folds: int) -> dict:
         if np.unique(terrain[train]).size < 2:
             raise DataError(f"fold {task.fold} leaves fewer than two terrains in training")
         est = METHODS[task.method](task.lam1, task.lam2, task.seed, max_iter)
-        est.fit(X[train], Y[train], terrain[train], data["modality_sizes"])
-        err = est.predict(X[test]) - Y[test]
+        runs = data["run_ids"]
+        call_with_runs(est.fit, runs[train], X[train], Y[train], terrain[train], data["modality_sizes"])
+        err = call_with_runs(est.predict, runs[test], X[test]) - Y[test]
         row.update(n_train=int(train.sum()), n_test=int(test.sum()), rmse=float(np.sqrt(np.mean(err ** 2))))
         for k, name in enumerate(data["control_names"]):
             row[f"rmse_{name}"] = float(np.sqrt(np.mean(err[:, k] ** 2)))
         if hasattr(est, "predict_terrain"):
-            row["terrain_accuracy"] = float(np.mean(est.predict_terrain(X[test]) == terrain[test]))
+            labels = call_with_runs(est.predict_terrain, runs[test], X[test])
+            row["terrain_accuracy"] = float(np.mean(labels == terrain[test]))
         for attr, col in (("objective_", "objective"), ("n_iter_", "n_iter"), ("converged_", "converged")):
             if hasattr(est, attr):
                 row[col] = getattr(est, attr)
@@ -169,6 +223,11 @@ def run_task(data: dict, task: Task, max_iter: int, folds: int) -> dict:
         row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
     row["wall_time_s"] = time.perf_counter() - t0
     return row
+
+
+def describe(row: dict) -> str:
+    """A task's parameters as ``method=…, lam1=…, lam2=…, fold=…, seed=…``."""
+    return ", ".join(f"{k}={row[k]}" for k in ("method", "lam1", "lam2", "fold", "seed"))
 
 
 def read_results(path: str | os.PathLike) -> list[dict]:
@@ -251,7 +310,8 @@ class ResultsFile:
                     raise DataError(f"{self.path} holds a sweep with another {key.replace('_', ' ')}; use a new "
                                     "results file or the same grid and dataset to resume")
             _drop_partial_line(self.path)
-            self.done = {r["task_id"] for r in read_results(self.path)}
+            last = {r["task_id"]: r["status"] for r in read_results(self.path)}  # a task's result is its last row
+            self.done = {t for t, status in last.items() if status == "ok"}
             self.manifest["started"] = old.get("started")
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -266,7 +326,8 @@ class ResultsFile:
                 {k: ("" if row.get(k) is None else row.get(k)) for k in self.columns})
             fh.flush()
             os.fsync(fh.fileno())  # a task that finished is on disk before the next one is waited for
-        self.done.add(row["task_id"])
+        if row["status"] == "ok":
+            self.done.add(row["task_id"])
 
     def write_manifest(self, **extra: object) -> None:
         self.manifest.update(extra)
@@ -299,6 +360,7 @@ def _dask(payload: dict, tasks: list[Task], grid: Grid, scheduler: str) -> Itera
         client = Client(scheduler, timeout=10)
     except (OSError, TimeoutError) as exc:
         raise DataError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    futures = []
     try:
         data = client.scatter(payload, broadcast=True)  # the dataset travels once per worker, not per task
         futures = [client.submit(run_task, data, t, grid.max_iter, grid.folds, key=f"sweep-{t.task_id}", pure=False)
@@ -306,7 +368,15 @@ def _dask(payload: dict, tasks: list[Task], grid: Grid, scheduler: str) -> Itera
         for fut in as_completed(futures):
             yield fut.result()
     finally:
-        client.close()
+        # Ctrl-C (or any early exit): the scheduler drops the tasks not yet finished instead of running
+        # them for nobody; the close is bounded so that an interrupt stops the sweep promptly.
+        unfinished = [f for f in futures if not f.done()]
+        if unfinished:
+            try:
+                client.cancel(unfinished, force=True)
+            except Exception:  # noqa: BLE001 - cancelling is best effort; the rows written are already safe
+                pass
+        client.close(timeout=5)
 
 
 def run_sweep(ds: TerrainDataset, grid: Grid, out: str | os.PathLike, *, n_jobs: int = 1,
@@ -325,7 +395,8 @@ def run_sweep(ds: TerrainDataset, grid: Grid, out: str | os.PathLike, *, n_jobs:
     Returns
     -------
     dict
-        ``{"tasks": total, "skipped": already done, "ran": run now, "failed": [task ids]}``.
+        ``{"tasks": total, "skipped": already done, "ran": run now, "failed": [task ids]}``; a failed
+        task is also reported on stderr with its parameters and error as it finishes.
     """
     from tqdm import tqdm
 
@@ -341,17 +412,21 @@ def run_sweep(ds: TerrainDataset, grid: Grid, out: str | os.PathLike, *, n_jobs:
                             else _local(payload, todo, grid, n_jobs)) if todo else ()
     failed = []
     with tqdm(total=len(todo), desc="sweep", unit="task", file=sys.stderr, disable=not progress) as bar:
-        for row in rows:
-            results.append(row)
-            if row["status"] != "ok":
-                failed.append(row["task_id"])
-                tqdm.write(f"task failed: {row['task_id']}: {row['error']}", file=sys.stderr)
-            bar.update(1)
+        try:
+            for row in rows:
+                results.append(row)
+                if row["status"] != "ok":
+                    failed.append(row["task_id"])
+                    tqdm.write(f"task failed ({describe(row)}): {row['error']}", file=sys.stderr)
+                bar.update(1)
+        finally:
+            if hasattr(rows, "close"):
+                rows.close()  # an interrupt: stop the backend now (cancels what it has not finished)
     summary = {"tasks": len(all_tasks), "skipped": len(all_tasks) - len(todo), "ran": len(todo), "failed": failed}
     results.write_manifest(finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                            completed=len(results.done), last_run=summary)
     return summary
 
 
-__all__ = ["METHODS", "Grid", "ResultsFile", "Task", "columns", "dataset_fingerprint", "fold_runs",
-           "read_results", "register_method", "run_sweep", "run_task"]
+__all__ = ["LAMBDAS", "METHODS", "Grid", "ResultsFile", "Task", "columns", "dataset_fingerprint", "fold_runs",
+           "describe", "read_results", "register_method", "run_sweep", "run_task"]

@@ -89,14 +89,17 @@ class LfD:
         S = self.pca_.transform(X)
         self.mixture_ = GaussianMixture(self.n_components, covariance_type="full", reg_covar=self.reg_covar,
                                         random_state=self.random_state).fit(np.hstack([S, Y]))
-        k = S.shape[1]
-        cov = self.mixture_.covariances_
-        self._k = k
-        # Per component: the regression matrix Σ^{ys}(Σ^{ss})⁻¹ and the Cholesky factor of Σ^{ss}.
-        self._chol = np.linalg.cholesky(cov[:, :k, :k])
-        self._beta = np.stack([np.linalg.solve(c[:k, :k], c[:k, k:]).T for c in cov])
+        self._condition(S.shape[1])
         self.n_features_in_ = d
         return self
+
+    def _condition(self, k: int) -> None:
+        """Per component: the regression matrix Σ^{ys}(Σ^{ss})⁻¹ and the Cholesky factor of Σ^{ss}
+        (also called when a model file is loaded, convexterrain.baseline_models)."""
+        cov = self.mixture_.covariances_
+        self._k = k
+        self._chol = np.linalg.cholesky(cov[:, :k, :k])
+        self._beta = np.stack([np.linalg.solve(c[:k, :k], c[:k, k:]).T for c in cov])
 
     def predict(self, X: object) -> np.ndarray:
         """Conditional mean of the controls given the features, (n, r)."""

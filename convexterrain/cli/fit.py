@@ -100,8 +100,47 @@ def _print_fit_report(rep: dict) -> None:
     )
 
 
+BASELINES = ("nochar", "lfd", "smal")
+
+
+def _fit_baseline(ds, args: argparse.Namespace):
+    """Fit a TRAL-paper baseline (the sweep's factory: default hyper-parameters, SMAL's λ = lam1)."""
+    import time
+
+    from ..sweep import METHODS, call_with_runs
+
+    est = METHODS[args.method](args.lam1, args.lam2, args.seed, args.max_iter)
+    t0 = time.perf_counter()
+    call_with_runs(est.fit, ds.run_ids, ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    rep = {"dataset": repr(ds), "method": args.method, "params": est.get_params(),
+           "wall_time_s": time.perf_counter() - t0,
+           "train_rmse": float(np.sqrt(np.mean((call_with_runs(est.predict, ds.run_ids, ds.X) - ds.Y) ** 2)))}
+    if hasattr(est, "predict_terrain"):
+        rep["train_terrain_accuracy"] = float(np.mean(call_with_runs(est.predict_terrain, ds.run_ids, ds.X)
+                                                      == ds.terrain))
+    return est, rep
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     ds = _load(args)
+    if getattr(args, "method", "tral") != "tral":
+        est, rep = _fit_baseline(ds, args)
+        if args.save:
+            from ..model_io import save_model
+
+            classes = getattr(est, "classes_", None)
+            rep["saved"] = {"path": str(save_model(
+                est, args.save, modality_names=ds.modality_names, control_names=ds.control_names,
+                terrain_names=None if classes is None else [ds.terrain_names[int(k)] for k in classes]))}
+        if args.json:
+            print(json.dumps(rep, indent=2))
+        else:
+            acc = rep.get("train_terrain_accuracy")
+            print(f"{rep['dataset']}\n{args.method} {rep['params']}: train RMSE {rep['train_rmse']:.4g}"
+                  + ("" if acc is None else f", train terrain accuracy {acc:.4f}") + f" ({rep['wall_time_s']:.2f} s)")
+            if "saved" in rep:
+                print(f"saved to {rep['saved']['path']}")
+        return 0
     estimators: dict = {}
     rep = _fit_report(ds, args.lam1, args.lam2, args.solvers.split(","), args.max_iter, estimators)
     if not estimators:
@@ -159,6 +198,7 @@ def data_args(p: argparse.ArgumentParser) -> None:
 _EXAMPLES = {
     "demo": "example:\n  convexterrain demo --solvers paper,mm --json",
     "fit": "examples:\n  convexterrain fit --data runs.npz --solvers mm --save model.npz\n"
+           "  convexterrain fit --data runs.npz --method nochar --save nochar.npz\n"
            "  convexterrain fit --sim --lam1 0.1 --lam2 0.1 --solvers paper,mm,alternating --json",
 }
 
@@ -174,6 +214,10 @@ def register(sub) -> None:
         p.add_argument("--solvers", default="paper,mm,alternating,fast", help="comma-separated solver names")
         p.add_argument("--max-iter", type=int, default=500, help="iteration limit of each solver (default 500)")
         if name == "fit":
+            p.add_argument("--method", choices=("tral", *BASELINES), default="tral",
+                           help="tral (default), or a TRAL-paper baseline at its default hyper-parameters "
+                                "(smal uses --lam1 as its Eq. 3 weight; --solvers does not apply)")
             p.add_argument("--save", metavar="MODEL",
-                           help="write the fit with the lowest F to MODEL (.npz; see convexterrain.model_io)")
+                           help="write the fit (TRAL: the one with the lowest F) to MODEL (.npz; see "
+                                "convexterrain.model_io)")
         p.set_defaults(func=_cmd_fit)

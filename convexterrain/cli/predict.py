@@ -18,31 +18,43 @@ def check_columns(model, ds) -> None:
     if ds.X.shape[1] != est.n_features_in_:
         raise DataError(f"the dataset has {ds.X.shape[1]} features but the model was fitted on {est.n_features_in_}")
     names = model.modality_names
-    if names is not None and (tuple(names), sizes) != (ds.modality_names, ds.modality_sizes):
+    # NoChar and LfD ignore the modality blocks (no modality_sizes_): their names are still checked.
+    if names is not None and (tuple(names), sizes or ds.modality_sizes) != (ds.modality_names, ds.modality_sizes):
         raise DataError(f"the dataset's modalities {list(zip(ds.modality_names, ds.modality_sizes))} differ from "
                         f"the model's {list(zip(names, sizes))}")
 
 
-def predictions(model, ds) -> tuple[list[str], np.ndarray, list[str], np.ndarray]:
-    """Predicted terrain names and controls of every row, with their column names."""
+def predictions(model, ds) -> tuple[list[str], np.ndarray, list[str], np.ndarray | None]:
+    """Predicted terrain names and controls of every row, with their column names.
+
+    A model without ``predict_terrain`` (LfD learns from demonstrations only) gives empty terrain
+    names and ``None`` labels. SMAL's belief follows each run, so it is given the rows' run ids.
+    """
+    from ..sweep import call_with_runs
+
     est = model.estimator
-    controls = est.predict(ds.X)
-    labels = est.predict_terrain(ds.X)
+    controls = call_with_runs(est.predict, ds.run_ids, ds.X)
+    control_names = model.control_names or [f"y{k}" for k in range(controls.shape[1])]
+    if not hasattr(est, "predict_terrain"):
+        return [""] * ds.n_samples, controls, control_names, None
+    labels = call_with_runs(est.predict_terrain, ds.run_ids, ds.X)
     terrain_names = model.terrain_names or [str(k) for k in est.classes_]
     by_class = {int(k): terrain_names[i] for i, k in enumerate(est.classes_)}
-    control_names = model.control_names or [f"y{k}" for k in range(controls.shape[1])]
     return [by_class[int(k)] for k in labels], controls, control_names, labels
 
 
 def summary(model, ds, terrain: list[str], controls: np.ndarray, control_names: list[str]) -> dict:
     """RMSE of each control against the dataset's Y and the terrain accuracy against its labels."""
-    out = {"n": ds.n_samples, "model": repr(model.estimator),
+    est = model.estimator
+    # TRAL has a repr of its parameters; the baselines show their class and parameters.
+    name = repr(est) if type(est).__repr__ is not object.__repr__ else f"{type(est).__name__}({est.get_params()})"
+    out = {"n": ds.n_samples, "model": name,
            "rmse": {name: float(np.sqrt(np.mean((controls[:, k] - ds.Y[:, k]) ** 2)))
                     for k, name in enumerate(control_names)}}
     truth = [ds.terrain_names[k] for k in ds.terrain]
     model_terrains = set(model.terrain_names or [])
     known = [t in model_terrains for t in truth]
-    if any(known):
+    if any(known) and any(terrain):
         hits = [p == t for p, t, k in zip(terrain, truth, known) if k]
         out["terrain_accuracy"] = float(np.mean(hits))
         out["terrain_rows_scored"] = int(sum(known))
@@ -90,9 +102,10 @@ def register(sub) -> None:
                        description="Predict each row's terrain and controls (Eq. 6) with a model saved by "
                                    "'fit --save',\nand report the RMSE and terrain accuracy against the dataset's "
                                    "own labels.",
-                       epilog="example:\n  convexterrain predict model.npz --data runs.npz --out pred.csv\n\n"
+                       epilog="examples:\n  convexterrain predict model.npz --data runs.npz --out pred.csv\n"
+                              "  convexterrain predict nochar.npz --data runs.npz --json\n\n"
                               "pred.csv columns: row, run_id, terrain, then one column per control")
-    p.add_argument("model", help="model file written by 'convexterrain fit --save'")
+    p.add_argument("model", help="model file written by 'convexterrain fit --save' (TRAL or a baseline)")
     p.add_argument("--data", required=True, help="a TerrainDataset .npz with the model's feature modalities")
     p.add_argument("--out", help="write the predictions to this CSV file")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

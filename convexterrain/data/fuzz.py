@@ -17,6 +17,7 @@ from a layer above ``data`` (models, bags) can be listed without an upward impor
 
 from __future__ import annotations
 
+import functools
 import importlib
 import io
 import json
@@ -180,6 +181,43 @@ def valid_model_bytes() -> bytes:
         return save_model(est, Path(tmp) / "model.npz").read_bytes()
 
 
+def valid_baseline_model_bytes(name: str) -> bytes:
+    """A small valid model file of a fitted baseline: ``"nochar"``, ``"lfd"``, ``"smal"`` or ``"pu"`` (PNB)."""
+    from ..baselines import pu
+    from ..baselines.lfd import LfD
+    from ..baselines.nochar import NoChar
+    from ..baselines.smal import SMAL
+    from ..model_io import save_model
+    from .synthetic import make_tral_instance
+
+    if name == "pu":
+        rng = np.random.default_rng(0)
+        est = pu.PositiveNaiveBayes(n_words=8).fit(rng.integers(-1, 8, (40, 4)), rng.random(40) < 0.4,
+                                                   local_map=np.repeat([0, 1], 20))
+    else:
+        ds = make_tral_instance(n=40, modality_sizes=(2, 3), n_classes=3, seed=0)
+        est = {"nochar": NoChar(), "lfd": LfD(n_components=2, n_pca=2), "smal": SMAL(window=2)}[name]
+        est.fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    with tempfile.TemporaryDirectory() as tmp:
+        return save_model(est, Path(tmp) / "model.npz").read_bytes()
+
+
+def valid_pu_maps_bytes() -> bytes:
+    """A small valid PU ``maps.npz`` (the traversability maps ``reproduce pu`` saves)."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, r_ij=np.array([[0, 0], [0, 1], [2, 1]]), r_truth=np.array([True, False, True]),
+                        r_labelled=np.array([True, False, False]), r_PNB=np.array([0.9, 0.1, 0.6]))
+    return buf.getvalue()
+
+
+def valid_rtile_results_bytes() -> bytes:
+    """A small valid RTILE ``results.json`` (paths, a prediction map and the layout)."""
+    run = {"path": [[0.0, 0.0], [1.0, 0.5]], "prediction_map": [[0.1, -0.2], [0.0, 0.3]]}
+    lay = {"patches": [[0.5, 2.0, -1.0, 1.0]], "area": [-1.0, 3.0, -2.0, 2.0], "map_extent": [-1.0, 3.0, -2.0, 2.0]}
+    return json.dumps({"test3": {"default": [{"path": [[0.0, 0.0], [2.0, 0.0]]}], "rtile": [run]},
+                       "test4": {"default": [], "rtile": [run]}, "layout": {"test3": lay}}).encode()
+
+
 def valid_labels_bytes() -> bytes:
     """A small valid ``LABELS.csv`` (``start,end,terrain``, seconds of the bag's clock)."""
     return b"start,end,terrain\n0.0,12.5,grass\n12.5,30.0,concrete\n"
@@ -205,4 +243,8 @@ TARGETS: list[FuzzTarget] = [
     FuzzTarget("results", "convexterrain.data.results:load_results", valid_results_bytes, ".json"),
     FuzzTarget("model", "convexterrain.model_io:load_model", valid_model_bytes, ".npz"),
     FuzzTarget("labels", "convexterrain.ingest.labels:read_labels", valid_labels_bytes, ".csv"),
+    *(FuzzTarget(f"model-{b}", "convexterrain.model_io:load_model", functools.partial(valid_baseline_model_bytes, b),
+                 ".npz") for b in ("nochar", "lfd", "smal", "pu")),
+    FuzzTarget("pu-maps", "convexterrain.plots:read_pu_maps", valid_pu_maps_bytes, ".npz"),
+    FuzzTarget("rtile-results", "convexterrain.plots:read_rtile_results", valid_rtile_results_bytes, ".json"),
 ]

@@ -132,8 +132,10 @@ def test_unknown_json_and_npz_are_refused(tmp_path, name, text):
 def test_wrong_kind_is_one_clear_error(tmp_path):
     p = tmp_path / "p.csv"
     p.write_text("row,run_id,terrain,v\n0,0,grass,1.0\n")
-    with pytest.raises(DataError, match="cannot draw it as 'rtile'"):
+    with pytest.raises(DataError, match="not valid JSON"):
         plot_results(p, kind="rtile")
+    with pytest.raises(DataError, match="cannot draw it as 'tral-runs'"):
+        plot_results(p, kind="tral-runs")
 
 
 def test_committed_reproduction_results_are_recognised():

@@ -103,3 +103,86 @@ def test_sweep_cli_and_plot(tmp_path, ds, capsys):
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["sweep", "--data", str(data), "--out", str(out), "--methods", "nope"]) == 2
     assert "unknown method" in capsys.readouterr().err
+
+
+class _Flaky:
+    """Fails while ``broken`` is set (for lam1 > 0), as a task hit by a transient fault would."""
+
+    broken = True
+
+    def __init__(self, lam1, lam2, seed, max_iter):
+        self.lam1 = lam1
+
+    def fit(self, *args):
+        if self.lam1 > 0 and _Flaky.broken:
+            raise RuntimeError("worker lost")
+        return self
+
+    def predict(self, X):
+        return np.zeros((X.shape[0], 2))
+
+
+def test_a_failed_task_runs_again_on_resume(tmp_path, ds, capsys):
+    register_method("test:flaky", _Flaky)
+    grid = Grid(methods=("test:flaky",), lam1=(0.0, 0.5), lam2=(0.0,), folds=2, seeds=(0,))
+    out = tmp_path / "f.csv"
+    try:
+        _Flaky.broken = True
+        first = run_sweep(ds, grid, out, progress=False)
+        err = capsys.readouterr().err
+        _Flaky.broken = False
+        again = run_sweep(ds, grid, out, progress=False)
+        third = run_sweep(ds, grid, out, progress=False)
+    finally:
+        METHODS.pop("test:flaky")
+    assert len(first["failed"]) == 2
+    assert "task failed (method=test:flaky, lam1=0.5, lam2=0.0, fold=0, seed=0): RuntimeError: worker lost" in err
+    assert again == {"tasks": 4, "skipped": 2, "ran": 2, "failed": []}
+    assert third["ran"] == 0
+    rows = read_results(out)
+    assert [r["status"] for r in rows].count("failed") == 2 and [r["status"] for r in rows].count("ok") == 4
+
+
+def test_ctrl_c_stops_a_dask_sweep_and_keeps_its_rows(tmp_path, ds):
+    """SIGINT to a `convexterrain sweep --scheduler` process: it exits promptly (130) with the rows it wrote."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    big = make_tral_instance(n=1200, modality_sizes=(40, 40, 40), n_classes=3, n_controls=2, seed=3)
+    data = big.save(tmp_path / "big.npz")
+    out = tmp_path / "int.csv"
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1",
+                                  protocol="tcp", dashboard_address="127.0.0.1:0") as cluster:
+        # The child restores Python's SIGINT handler: a process started from a background job inherits it ignored.
+        code = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                "from convexterrain.cli import main; sys.exit(main(sys.argv[1:]))")
+        args = ["sweep", "--data", str(data), "--out", str(out), "--scheduler", cluster.scheduler_address,
+                "--methods", "tral:alternating", "--lam1-grid", "0.1,0.2,0.3", "--lam2-grid", "0.1,0.2,0.3",
+                "--folds", "2", "--max-iter", "3"]
+        proc = subprocess.Popen([sys.executable, "-c", code, *args], cwd=root, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "PYTHONPATH": root})
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.is_file() and len(out.read_text().splitlines()) >= 2:  # header + one finished task
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.stderr.read()
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=30)
+        stopped_after = time.monotonic() - t0
+        err = proc.stderr.read()
+        # The cluster does not go on computing the sweep for nobody: its tasks are released.
+        while time.monotonic() < t0 + 20 and any(str(k).startswith("sweep-") for k in cluster.scheduler.tasks):
+            time.sleep(0.1)
+        left = [k for k in cluster.scheduler.tasks if str(k).startswith("sweep-")]
+    assert rc == 130 and "interrupted" in err, err
+    assert stopped_after < 15, stopped_after
+    assert not left, left
+    rows = read_results(out)
+    assert 1 <= len(rows) < 18 and all(r["status"] == "ok" for r in rows)
