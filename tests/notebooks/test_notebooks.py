@@ -23,6 +23,10 @@ SMALL = {
                          "INSTANCES = 24\nMAX_ITER = 3",
     "solver_crosscheck.ipynb": "N, SIZES, CLASSES, CONTROLS = 120, (4, 3, 5), 3, 2",
     "convergence_study.ipynb": "N, SIZES, CLASSES, CONTROLS = 150, (4, 3, 5), 3, 2\nMAX_ITER = 30",
+    # The reproduction notebooks read the committed full runs; their live parts are the smallest runs there are.
+    "tral_reproduction.ipynb": "LIVE = True",
+    "rtile_baseline.ipynb": "LIVE = True",
+    "pu_baseline.ipynb": "LIVE_PARAMS = {'max_length': 8.0, 'n_azimuth': 128}",
 }
 
 
