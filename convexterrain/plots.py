@@ -62,7 +62,7 @@ def detect_kind(path: Path) -> str:
             raise DataError(f"{path}: not valid JSON ({exc})") from None
         if isinstance(doc, dict) and {"test3", "test4"} & set(doc):
             return "rtile"
-        raise DataError(f"{path}: not a results file that convexterrain plot knows (a JSON with neither test3 nor test4)")
+        raise DataError(f"{path}: not a results file that convexterrain plot knows (a JSON without test3 or test4)")
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             header = next(csv.reader(fh), [])

@@ -28,10 +28,10 @@ SMALLER = {
 }
 
 
-def readme_commands() -> list[str]:
+def readme_commands(marker: str = "new-user-commands") -> list[str]:
     text = README.read_text(encoding="utf-8")
-    block = re.search(r"<!-- new-user-commands.*?```bash\n(.*?)```", text, re.S)
-    assert block, "README lost its new-user command block"
+    block = re.search(rf"<!-- {marker}.*?```bash\n(.*?)```", text, re.S)
+    assert block, f"README lost its {marker} block"
     return [ln.strip() for ln in block.group(1).splitlines() if ln.strip() and not ln.startswith("#")]
 
 
@@ -40,7 +40,7 @@ def test_readme_new_user_path(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     lines = readme_commands()
     assert [ln.split()[1] for ln in lines if ln.startswith("convexterrain")] == [
-        "simulate", "fit", "predict", "verify", "import-bag", "sweep", "plot", "plot"]
+        "simulate", "fit", "predict", "verify", "fit", "predict", "import-bag", "sweep", "plot", "plot"]
     for a in SMALLER:
         assert any(a in ln for ln in lines), f"the README no longer has {a!r}: update SMALLER"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1",
@@ -60,6 +60,22 @@ def test_readme_new_user_path(tmp_path, monkeypatch, capsys):
     assert a.modalities == b.modalities and a.terrain_names == b.terrain_names
     np.testing.assert_allclose(b.X, a.X, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(b.Y, a.Y, rtol=1e-7, atol=1e-8)
-    for name in ("runs.npz", "runs.bag", "runs.labels.csv", "model.npz", "pred.csv", "imported.npz", "sweep.csv",
-                 "sweep.manifest.json", "sweep.png", "model.importance.png"):
+    for name in ("runs.npz", "runs.bag", "runs.labels.csv", "model.npz", "pred.csv", "nochar.npz", "imported.npz",
+                 "sweep.csv", "sweep.manifest.json", "sweep.png", "model.importance.png"):
         assert (tmp_path / name).is_file(), name
+    from convexterrain.sweep import read_results
+
+    methods = {r["method"] for r in read_results(tmp_path / "sweep.csv") if r["status"] == "ok"}
+    assert methods == {"tral:mm", "nochar", "smal"}
+
+
+def test_readme_reproduction_plots(tmp_path, monkeypatch):
+    """The plot lines for the saved reproductions, run from a checkout (paper_repro/ is the committed runs)."""
+    root = README.parent
+    monkeypatch.chdir(tmp_path)
+    lines = readme_commands("reproduction-plots")
+    assert len(lines) == 3
+    for line in lines:
+        argv = shlex.split(line.replace("paper_repro/", f"{root}/paper_repro/"))
+        assert argv[:2] == ["convexterrain", "plot"] and main(argv[1:]) == 0, line
+        assert (tmp_path / argv[-1]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
