@@ -24,7 +24,7 @@ SMALLER = {
     "--runs 2 --width 160 --height 120": "--runs 1 --width 64 --height 64 --instances 10",
     "--max-iter 300": "--max-iter 3",
     "--max-iter 30": "--max-iter 2",
-    "--lam1-grid 0,0.1 --lam2-grid 0.1 --folds 3": "--lam1-grid 0.1 --lam2-grid 0.1 --folds 2",
+    "--lam1-grid 0.1,1 --lam2-grid 0.1 --folds 3": "--lam1-grid 0.1 --lam2-grid 0.1 --folds 2",
 }
 
 
