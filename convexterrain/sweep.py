@@ -13,8 +13,10 @@ the tasks already in it, so an interrupted sweep resumes where it stopped; a dif
 dataset on an existing file is refused. A task that raises is recorded with ``status=failed``,
 its error and its parameters, and the others go on; on resume a failed task is **run again**
 (its failed row stays in the file as a record; a task's result is its last row, and only
-``status=ok`` rows count as done). Interrupting a sweep (Ctrl-C) cancels the tasks not yet
-finished, on joblib or Dask, and keeps every row already written.
+``status=ok`` rows count as done). Interrupting a sweep (Ctrl-C) closes the backend, which
+cancels the tasks not yet finished (on Dask explicitly, then the client disconnects; joblib
+aborts its workers), and keeps every row already written (tested on Dask,
+``tests/cli/test_sweep.py``).
 
 The results file is CSV (the standard library's ``csv``): appending one row and syncing it is
 what resuming needs, and Parquet files cannot be appended to row by row without rewriting
