@@ -158,6 +158,21 @@ def _qr_error(data: LeastSquaresData, smax: float) -> float:
     return SAFETY * max(data.n_samples, data.d) * EPS * smax
 
 
+def _smallest_nonzero_singular_value(V: np.ndarray) -> float:
+    """A certified lower bound on the smallest non-zero singular value σ₊ of V, or 0.
+
+    Exactly zero rows and columns of V are removed first (they change neither range(Vᵀ)
+    nor the non-zero singular values); if every singular value of what remains is above
+    the SVD's backward error, that matrix has full rank and σ₊ ≥ s_min − err. Otherwise the
+    exact rank of V is not known from floating point and 0 is returned.
+    """
+    Vs = V[np.any(V != 0, axis=1)][:, np.any(V != 0, axis=0)]
+    if Vs.size == 0:
+        return 0.0
+    spec = Spectral.of(Vs)
+    return float(spec.s_low[-1])
+
+
 def _modality_of(q: np.ndarray, sizes: Sequence[int]) -> int:
     return int(np.argmax([np.linalg.norm(q[g]) for g in modality_slices(sizes)]))
 
@@ -367,6 +382,7 @@ class UStepCertifier:
             self.spec = Spectral.of(self.AV, extra_err=_gamma(self.nd.d) * float(np.linalg.norm(self._absAV, 2)) + e_A)
         else:
             self.spec = Spectral(np.zeros((1, 0)), np.zeros(0), np.zeros((0, V.shape[1])), V.shape[1], 0.0)
+        self.sigma_plus = _smallest_nonzero_singular_value(self.Vn) if self.finite else 0.0
 
     def objective(self, U: np.ndarray) -> float:
         """‖XVU − Y‖² + λ2 ‖VU‖_A: the U-dependent part of Eq. (4), in the caller's units."""
@@ -375,25 +391,51 @@ class UStepCertifier:
                  + self.l2n * ANorm(self.sizes).value(self.Vn, U))
         return f * self.alpha**2 if np.isfinite(f) else float("inf")
 
-    def _kappa(self, dual, j: int, rho: float) -> tuple[float, str]:
+    def _kappa(self, dual, j: int, rho: float, U: np.ndarray, radius: float, dS: float) -> tuple[float, str]:
+        """κ ≥ −⟨S_T, U'⟩ over the searched part of the sublevel set (see :meth:`_radius`)."""
         spec = self.spec
         S_T = dual.S - spec.range_part(dual.S, j)
         if not np.any(S_T):
             return 0.0, ""
-        # Write S_T = VᵀΓ_T (least squares): then −⟨S_T, U'⟩ = −⟨Γ_T, VU'⟩ ≤ max_j ‖Γ_T[g_j]‖ · A(V, U').
+        opts = []
+        nS_T = float(np.linalg.norm(S_T))
+        reach = float(np.linalg.norm(U)) * (1 + 4 * EPS) + radius  # ≥ ‖U'‖ on that part
+        if np.isfinite(radius):
+            # −⟨S_T, U'⟩ ≤ ‖S_T‖ ‖U'‖, with the rounding of S_T (and of S itself, dS) added.
+            opts.append((nS_T + _gamma(*self.Vn.shape, U.shape[1]) * float(np.linalg.norm(dual.S)) + dS) * reach)
+        # Write S_T = VᵀΓ_T (least squares): then −⟨S_T, U'⟩ = −⟨Γ_T, VU'⟩ ≤ max_j ‖Γ_T[g_j]‖ · A(V, U'),
+        # plus ‖S_T − VᵀΓ_T‖ ‖U'‖ for what the fit misses (rounding size, or charged through the radius).
         G_T = np.linalg.lstsq(self.Vn.T, S_T, rcond=None)[0]
         miss = float(np.linalg.norm(self.Vn.T @ G_T - S_T))
-        scale = float(np.linalg.norm(self.Vn)) * float(np.linalg.norm(G_T)) + float(np.linalg.norm(S_T))
-        if miss <= _gamma(*self.Vn.shape) * scale:
+        scale = float(np.linalg.norm(self.Vn)) * float(np.linalg.norm(G_T)) + nS_T
+        if miss <= _gamma(*self.Vn.shape) * scale or np.isfinite(radius):
             b = max(float(np.linalg.norm(G_T[g])) for g in modality_slices(self.sizes)) * (1 + 4 * EPS)
-            kappa = rho * _ratio(b, self.l2n)
-            if np.isfinite(kappa):
-                return kappa, ""
+            opts.append(rho * _ratio(b, self.l2n) + (miss * reach if np.isfinite(radius) else 0.0))
+        kappa = min(opts, default=float("inf"))
+        if np.isfinite(kappa):
+            return kappa, ""
         l = j + int(np.argmax(np.linalg.norm(spec.Qt[j:] @ S_T, axis=1))) if j < spec.s.size else 0
         sv = float(spec.s[l]) if spec.s.size else 0.0
         return float("inf"), (f"direction {l} of the U-step design XV (singular value {sv * self.alpha:.3g}, "
                               f"{sv / max(spec.smax, 1e-300):.1e} relative) has no certified curvature and the dual "
                               f"candidate's weight on it is not paid for by the A-norm (lam2 = {self.lam2:g})")
+
+    def _radius(self, U: np.ndarray, rho: float) -> float:
+        """R ≥ ‖U' − U‖ over the part of the sublevel set that must be searched (docs/mathematics.md §7).
+
+        F_V(U') depends on U' only through VU', so F_V(U + Δ) = F_V(U + ΠΔ) with Π the
+        orthogonal projector onto range(Vᵀ): the infimum is the same over Δ ∈ range(Vᵀ)
+        (columns), where ‖VΔ‖_F ≥ σ₊(V) ‖Δ‖_F. On the sublevel set λ2 ‖VU'‖_F ≤ λ2 A(V, U') ≤ ρ,
+        so ‖Δ‖_F ≤ (ρ/λ2 + ‖VU‖_F) / σ₊(V). Infinite when λ2 = 0 or when σ₊(V) is not certified.
+        """
+        if self.sigma_plus == 0.0 and not np.any(self.Vn):
+            return 0.0  # V = 0: F_V is constant, Δ ∈ range(Vᵀ) = {0}
+        if self.l2n <= 0 or self.sigma_plus <= 0:
+            return float("inf")
+        VU = self.Vn @ U
+        g = _gamma(*self.Vn.shape, U.shape[1])
+        nVU = float(np.linalg.norm(VU)) + g * float(np.linalg.norm(np.abs(self.Vn) @ np.abs(U)))
+        return (rho / self.l2n + nVU) * (1 + g) / self.sigma_plus
 
     def _bound(self, dual, U, R, pen, rho, q_val) -> SplitBound:
         spec = self.spec
@@ -405,8 +447,10 @@ class UStepCertifier:
         dG = 2.0 * spec.err * float(np.linalg.norm(R))
         dS = g * (float(np.linalg.norm(np.abs(self.Vn.T) @ np.abs(dual.Gamma))) + float(np.linalg.norm(St)))
         d_pen = g * (pen + float(np.sum(np.abs(dual.S * U))))
-        return split_bound(spec, np.ones(U.shape[1]), Rt, St, Ut, pen, lambda j: self._kappa(dual, j, rho), dR, dG,
-                           dS, d_pen, float("inf"), q_val, spec.err, 1.0)
+        radius = self._radius(U, rho)
+        return split_bound(spec, np.ones(U.shape[1]), Rt, St, Ut, pen,
+                           lambda j: self._kappa(dual, j, rho, U, radius, dS), dR, dG, dS, d_pen, radius, q_val,
+                           spec.err, 1.0)
 
     def certify(self, U: np.ndarray, rtol: float = DEFAULT_RTOL, atol: float = 0.0) -> CertificateReport:
         sizes, a2 = self.sizes, self.alpha**2

@@ -122,9 +122,6 @@ def test_u_step_agrees_with_clarabel_and_mm(inst):
     assert certify_u_step(V, U, X, Y, sizes, lam2).lower_bound <= attained + 1e-12 * max(1.0, attained)
 
 
-@pytest.mark.xfail(strict=True, reason="open defect: certify_u_step is sound but loose when V has an exactly zero "
-                   "modality block; the curved/flat coupling term is charged with an infinite radius (quadratic."
-                   "split_bound), so only the all-flat split is finite")
 def test_u_step_certificate_is_tight_when_a_modality_of_v_is_zero():
     # Found by the hypothesis test above: fast, Clarabel and mm all reach F = 4.93316 (a 1-D
     # lasso in w = V^2 U), yet the certified bound is 3.35.

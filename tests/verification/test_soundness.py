@@ -7,6 +7,7 @@ exact rational arithmetic on the float data (:mod:`convexterrain.verification.ex
 
 from __future__ import annotations
 
+import os
 from fractions import Fraction
 
 import numpy as np
@@ -27,7 +28,10 @@ from convexterrain.verification.exact import (
     exact_v_step_lstsq,
 )
 
-SLOW = settings(deadline=None, max_examples=50, suppress_health_check=[HealthCheck.too_slow])
+# CONVEXTERRAIN_SOUNDNESS_EXAMPLES raises the number of hypothesis examples per property for a
+# thorough run (e.g. 2000); the suite's default keeps the file within its time budget.
+EXAMPLES = int(os.environ.get("CONVEXTERRAIN_SOUNDNESS_EXAMPLES", "50"))
+SLOW = settings(deadline=None, max_examples=EXAMPLES, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _design(rng, n, sizes, kind, scale_exp):
@@ -159,6 +163,73 @@ def test_penalised_steps_never_below_exact_gap_to_a_solved_witness(seed, n, size
     Vq = vr[0] + where * (np.abs(vr[0]).max() + 1e-3) * rng.standard_normal((d, c))
     rr = cv.certify_representation(Vq, X, Z, sizes, lam)
     assert rr.bound >= float(fr(Vq) - fwr), rr.summary
+
+
+def _rank_deficient_v(rng, d, c, sizes, kind):
+    """V (d × c) whose exact rank is below c in the ways a V-step produces, or nearly so."""
+    V = rng.standard_normal((d, c))
+    if kind == "zero_modalities":  # every modality but the last zeroed: rank ≤ its size
+        V[: d - sizes[-1]] = 0.0
+    elif kind == "zero_column":  # a class that no modality predicts
+        V[:, -1] = 0.0
+    elif kind == "zero":
+        V[:] = 0.0
+    elif kind == "tiny_column":  # exactly of full rank, numerically not (issue 7, failure 1)
+        V[:, -1] *= 1e-16
+    elif kind == "dependent_columns":  # exactly rank-deficient but with no zero row or column
+        V[:, -1] = 2.0 * V[:, 0]
+    return V
+
+
+@SLOW
+@given(seed=st.integers(0, 2**31), n=st.integers(4, 10), sizes=st.lists(st.integers(1, 3), min_size=2, max_size=3),
+       c=st.integers(2, 3), kind=st.sampled_from(["zero_modalities", "zero_column", "zero", "tiny_column",
+                                                   "dependent_columns"]),
+       lam=st.sampled_from([1e-3, 0.1, 3.0, 1e3]), where=st.sampled_from([0.0, 1e-8, 1e-3, 1.0]),
+       along_kernel=st.sampled_from([0.0, 1.0, 1e4]))
+def test_u_step_with_rank_deficient_v_never_below_exact_gap(seed, n, sizes, c, kind, lam, where, along_kernel):
+    """The U-step radius (docs/mathematics.md §7) restricts U' − U to range(Vᵀ): a move along ker V
+    changes nothing, and a V whose rank is only numerically low must not be treated as rank-deficient."""
+    rng = np.random.default_rng(seed)
+    d, r = sum(sizes), 2
+    X = rng.standard_normal((n, d))
+    Y = rng.standard_normal((n, r))
+    V = _rank_deficient_v(rng, d, c, sizes, kind)
+    sols = []
+    for solver, opts in (("clarabel", {}), ("fast", {"rtol": 1e-12})):
+        try:
+            sols.append(solve_u_step(X, Y, V, sizes, lam, solver=solver, **opts))
+        except SolverError:
+            pass
+    if not sols:
+        return
+    f = lambda Uc: exact_objective(V, Uc, X, Y, None, sizes, 0.0, lam)  # noqa: E731
+    fw, Uw = _best_witness(sols + [np.zeros((c, r))], f)
+    Up = Uw + where * (np.abs(Uw).max() + 1e-3) * rng.standard_normal((c, r))
+    # A move along the exact kernel of V (zero columns; a dependent column) leaves F unchanged.
+    kern = np.zeros(c)
+    if kind in ("zero_column", "zero"):
+        kern[-1] = 1.0
+    elif kind == "dependent_columns":
+        kern[0], kern[-1] = 2.0, -1.0
+    Up = Up + along_kernel * np.outer(kern, rng.standard_normal(r))
+    ru = cv.certify_u_step(V, Up, X, Y, sizes, lam)
+    gap = float(f(Up) - fw)
+    assert ru.bound >= gap, (ru.summary, gap)
+    assert not (ru.ok and gap > ru.tolerance)
+
+
+@pytest.mark.parametrize("kind", ["zero_modalities", "zero_column", "zero"])
+def test_u_step_certificate_is_tight_when_v_is_structurally_rank_deficient(kind):
+    """Where the exact rank of V is known from its zeros, a tightly solved U-step certifies at 1e-8."""
+    rng = np.random.default_rng(21)
+    sizes, c, r = (3, 1), 3, 2
+    X, Y = rng.standard_normal((30, 4)), rng.standard_normal((30, r))
+    V = _rank_deficient_v(rng, 4, c, sizes, kind)
+    for lam in (0.05, 2.0):
+        U = solve_u_step(X, Y, V, sizes, lam, solver="fast", rtol=1e-12)
+        rep = cv.certify_u_step(V, U, X, Y, sizes, lam, rtol=1e-8)
+        assert rep.ok, rep.summary
 
 
 def test_issue_reproduction_small_directions_regression():
