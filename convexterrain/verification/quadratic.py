@@ -184,7 +184,8 @@ def split_bound(
         ‖2 (D − P diag(s) Qt)ᵀ R_M‖ ≤ 2 err ‖R_M‖.
     dS : norm-wise bound on the rounding error of S.
     d_pen : bound on the rounding error of ``penalty − ⟨S, X⟩``.
-    radius : bound on ‖X' − X‖ over the sublevel set from the penalty (inf if none).
+    radius : bound on ‖X' − X‖ over a part of the sublevel set on which F has the same infimum
+        (inf if none; docs/mathematics.md §7, "The radius R").
     q_value, data_err, amplification : q(X) − (its constant), the data perturbation bound
         ‖D − D_true‖₂, and the factor (1 + ‖U‖²) by which a change of X moves R_M.
     """
