@@ -110,25 +110,75 @@ def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequenc
         rep = cert.certify(V, U, rtol)
         out.append({"solver": name, "status": "ok", "objective": rep.objective, "bound": rep.bound,
                     "relative_bound": rep.relative_bound, "certified": rep.ok, "seconds": time.perf_counter() - t0,
-                    "V": V})
+                    "terms": rep.terms, "V": V})
     return out
 
 
-def step_agreement(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[bool, float]:
-    """Whether the solved V-steps of :func:`crosscheck_v_step` agree, each certified.
+#: Relative slack for comparing a certified lower bound with an attained value: the rounding of
+#: two evaluations of F, not an allowance of the certificates (they carry their own).
+_EVAL_RTOL = 1e-12
+_TERM_NAMES = {"perturbation": "data-perturbation allowance (backward-error model of the QR/SVD times the "
+                               "displacement the weakest curved direction allows)",
+               "kappa": "payment for the dual candidate's weight on flat directions",
+               "curved": "excess along curved directions", "flat": "decrease along flat directions",
+               "penalty_gap": "penalty gap"}
 
-    Every value minus its bound is a lower bound on the step minimum; each value must lie
-    within its own bound (plus the tolerance) of the largest of those lower bounds.
-    Returns (ok, that largest lower bound); ok is false when no step solver succeeded.
+
+def step_verdict(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[str, str, float]:
+    """Verdict of the V-step cross-check: PASS, FAIL or INCOMPLETE, a one-line reason, and L*.
+
+    Every certificate gives a lower bound F_i − bound_i on the same minimum, so the best of
+    them, L*, holds for every point: solver i's point is within F_i − L* of the optimum.
+
+    * FAIL — some lower bound is above a value another solver attained (beyond the rounding
+      of two evaluations of F): a certificate is violated, or a solver's objective is wrong.
+    * PASS — no violation, and every solved point is within ``rtol · |F_i|`` of L*.
+    * INCOMPLETE — no violation, but some point is not certified to ``rtol``: the reason
+      says whether that solver is *proven* inaccurate (its value is more than the tolerance
+      above another's) or the certificates are too loose to decide (naming the largest term
+      of the best bound), or that no step solver finished.
     """
     solved = [s for s in steps if s["status"] == "ok"]
     if not solved:
-        return False, float("nan")
+        why = "; ".join(f"{s['solver']} {s['status']}" for s in steps) or "no step solver"
+        return "INCOMPLETE", f"no V-step solver finished ({why})", float("nan")
     vals = np.array([s["objective"] for s in solved])
-    bnds = np.array([s["bound"] for s in solved])
-    lo = float(np.max(vals - bnds))
-    agree = bool(np.all(vals - lo <= bnds + rtol * max(1.0, float(np.abs(vals).max()))))
-    return agree and all(s["certified"] for s in solved), lo
+    lows = np.array([s["objective"] - s["bound"] for s in solved])
+    k_lo, k_min = int(np.argmax(lows)), int(np.argmin(vals))
+    lo, f_min = float(lows[k_lo]), float(vals[k_min])
+    if lo > f_min + _EVAL_RTOL * max(1.0, abs(f_min)):
+        return "FAIL", (f"certificate violated: {solved[k_lo]['solver']}'s lower bound {lo:.10g} is above the value "
+                        f"{f_min:.10g} attained by {solved[k_min]['solver']}"), lo
+    late = []
+    for s, f in zip(solved, vals):
+        tol = rtol * abs(f)
+        s["certified_gap"] = float(f - lo)
+        if f - lo > tol:
+            late.append((s, f))
+    if not late:
+        return "PASS", "", lo
+    s, f = max(late, key=lambda t: t[1] - lo)
+    if f - f_min > rtol * abs(f):
+        return "INCOMPLETE", (f"{s['solver']} inaccurate: its value is {f - f_min:.3g} ({(f - f_min) / abs(f):.2g} "
+                              f"relative) above {solved[k_min]['solver']}'s, more than the tolerance {rtol:g}"), lo
+    terms = next((t.get("terms") or {} for t in solved if t["objective"] - t["bound"] == lo), {})
+    parts = {k: terms.get(k, 0.0) for k in _TERM_NAMES}
+    big = max(parts, key=lambda k: parts[k]) if any(v > 0 for v in parts.values()) else ""
+    detail = f"; largest term: {_TERM_NAMES[big]}, {parts[big]:.3g}" if big else ""
+    agree = (f"the solvers agree to {(float(vals.max()) - f_min) / abs(f_min):.2g} relative"
+             if len(solved) > 1 else f"{s['solver']} is the only step solver that finished")
+    return "INCOMPLETE", (f"not certified to {rtol:g}: {agree}, but the best certified lower bound is "
+                          f"{(f - lo) / abs(f):.2g} relative below {s['solver']}'s value (the certificate is loose "
+                          f"here{detail})"), lo
+
+
+def step_agreement(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[bool, float]:
+    """Whether the solved V-steps of :func:`crosscheck_v_step` agree, each certified (:func:`step_verdict` PASS).
+
+    Returns (ok, the largest certified lower bound L*); ok is false when no step solver succeeded.
+    """
+    verdict, _, lo = step_verdict(steps, rtol)
+    return verdict == "PASS", lo
 
 
 def crosscheck_solvers(
@@ -152,9 +202,9 @@ def crosscheck_solvers(
     Returns
     -------
     CrossCheckReport
-        ``ok`` iff every available step solver reached a certified V-step optimum and
-        their values agree within the sum of their bounds plus the tolerance. The
-        full-problem rows are findings and never fail the check.
+        ``ok`` iff :func:`step_verdict` is PASS: no certified lower bound is above an
+        attained value, and every solved point is within the tolerance of the best lower
+        bound. The full-problem rows are findings and never fail the check.
     """
     solver_options = solver_options or {}
     results = dict(results or {})
@@ -188,7 +238,8 @@ def crosscheck_solvers(
         if progress:
             progress(f"crosscheck: V-step at the U of {best_name} with {', '.join(step_solvers)}")
         steps = crosscheck_v_step(problem, done[best_name].U, step_solvers, rtol, cert)
-    ok, lo = step_agreement(steps, rtol)
+    verdict, why, lo = step_verdict(steps, rtol)
+    ok = verdict == "PASS"
     solved = [s for s in steps if s["status"] == "ok"]
     for s in solved:
         s["value_minus_best_lower_bound"] = float(s["objective"] - lo)
@@ -200,7 +251,7 @@ def crosscheck_solvers(
     stp = ", ".join(f"{s['solver']}: {fmt(s['objective'])} (bound {fmt(s['bound'])})" if s["status"] == "ok"
                     else f"{s['solver']}: {s['status']}" for s in steps)
     summary = (f"full problem F: {full}. V-step at the best U: {stp}. "
-               + ("step solvers agree, each certified" if ok else "step solvers DISAGREE or are not certified"))
+               + ("step solvers agree, each certified" if ok else f"V-step check {verdict}: {why}"))
     return CrossCheckReport(name="crosscheck", ok=ok, summary=summary,
                             figures={"best": best_name, "solvers": rows, "v_step": steps, "rtol": rtol},
                             rows=rows, steps=steps)

@@ -20,7 +20,7 @@ from ..tral.existence import existence_certificate
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL, VStepCertifier, certify_representation
 from .convexity import DENSE_LIMIT, convexity_probe
-from .crosscheck import crosscheck_v_step, run_solver, step_agreement
+from .crosscheck import crosscheck_v_step, run_solver, step_verdict
 from .decrease import MONOTONE_CLAIMED, SOLVER_RTOL, family, objective_decrease
 from .kkt import kkt_v_step_from
 from .partial import certify_partial_problem
@@ -191,14 +191,15 @@ def run_suite(
                 ["osqp"] if problem.lam1 == 0 and problem.lam2 == 0 else [])
         say(f"V-step cross-check at the U of {best}: {', '.join(step_solvers)}")
         steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, mm_time_limit=max(2.0, time_budget / 4))
-        step_ok, _ = step_agreement(steps, rtol)
+        step_v, step_why, _ = step_verdict(steps, rtol)
         step_figs = "; ".join(
             f"{s['solver']} {s['objective']:.10g} (bound {fmt(s['bound'])}, {s['seconds']:.2f} s)"
             if s["status"] == "ok" else f"{s['solver']} {s['status']}"
             for s in steps
-        )
-        rows.append(SuiteRow("crosscheck[v_step]", "check", "PASS" if step_ok else "FAIL", step_figs,
-                             Report("crosscheck[v_step]", step_ok, "V-step solvers", {"steps": steps})))
+        ) + (f" -- {step_why}" if step_why else "")
+        rows.append(SuiteRow("crosscheck[v_step]", "check", step_v, step_figs,
+                             Report("crosscheck[v_step]", step_v == "PASS", step_why or "V-step solvers agree, each "
+                                    "certified", {"steps": steps, "verdict": step_v, "reason": step_why})))
     say("Eq. (3) with clarabel and its group-lasso certificate")
     try:
         Vr = representation_learning(Xm, Zm, problem.modality_sizes, lam1, "clarabel")

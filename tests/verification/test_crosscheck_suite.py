@@ -126,3 +126,32 @@ def test_reports_are_json_safe():
 
     assert jsonable({"a": np.float64("inf"), "b": np.arange(2), "c": (np.bool_(True),)}) == {
         "a": "inf", "b": [0, 1], "c": [True]}
+
+
+def _step(solver, objective, bound, terms=None):
+    return {"solver": solver, "status": "ok", "objective": objective, "bound": bound, "terms": terms or {}}
+
+
+def test_step_verdict_fails_only_on_a_violated_certificate():
+    # b's lower bound 10.5 is above the value 10.0 that a attained: b's certificate is wrong.
+    verdict, why, lo = cv.crosscheck.step_verdict([_step("a", 10.0, 1e-3), _step("b", 11.0, 0.5)])
+    assert verdict == "FAIL" and "violated" in why and "b" in why and lo == 10.5
+
+
+def test_step_verdict_certifies_a_point_by_another_solvers_lower_bound():
+    # a's own bound is loose (1e-2), but b's certificate puts the minimum above 10 − 1e-7.
+    steps = [_step("a", 10.0 + 1e-7, 1e-2), _step("b", 10.0, 1e-7)]
+    verdict, why, lo = cv.crosscheck.step_verdict(steps, rtol=1e-6)
+    assert verdict == "PASS" and why == "" and lo == pytest.approx(10.0 - 1e-7)
+    assert steps[0]["certified_gap"] == pytest.approx(2e-7)
+
+
+def test_step_verdict_tells_an_inaccurate_solver_from_a_loose_certificate():
+    inaccurate = [_step("a", 10.01, 0.02), _step("b", 10.0, 1e-7)]
+    verdict, why, _ = cv.crosscheck.step_verdict(inaccurate, rtol=1e-6)
+    assert verdict == "INCOMPLETE" and why.startswith("a inaccurate")
+    loose = [_step("a", 10.0 + 1e-9, 1e-3, {"perturbation": 8e-4, "kappa": 2e-4}), _step("b", 10.0, 2e-3)]
+    verdict, why, _ = cv.crosscheck.step_verdict(loose, rtol=1e-6)
+    assert verdict == "INCOMPLETE" and "loose" in why and "data-perturbation" in why and "\n" not in why
+    verdict, why, _ = cv.crosscheck.step_verdict([{"solver": "mm", "status": "time limit"}])
+    assert verdict == "INCOMPLETE" and "mm time limit" in why
