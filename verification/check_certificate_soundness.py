@@ -181,12 +181,31 @@ def case_units(rows):
                      rep, gap))
 
 
+def case_rank_deficient_v(rows):
+    """Issue 9: a V with an exactly zero modality block (rank 1 < c = 2), at fast's U-step solution
+    and at a perturbed point; the witness is the best of fast's and Clarabel's solutions."""
+    from convexterrain.solvers import solve_u_step
+
+    V = np.array([[0.0, 0.0], [-0.31630016, 0.41163054]])
+    X = np.array([[0.15391422, -0.2496284], [0.78398138, 0.19822169], [-0.65574635, 0.68327838],
+                  [1.59630794, 1.78962608]])
+    Y = np.array([[0.04132598], [-2.32503077], [-0.21879166], [-1.24591095]])
+    lam2, sizes = 0.10674695209313681, (1, 1)
+    sols = [solve_u_step(X, Y, V, sizes, lam2, solver=k) for k in ("fast", "clarabel")]
+    f = lambda Uc: exact_objective(V, Uc, X, Y, None, sizes, 0.0, lam2)  # noqa: E731
+    fw = min(f(Uc) for Uc in sols)
+    for label, U in (("fast's solution", sols[0]), ("perturbed 1e-3", sols[0] + 1e-3)):
+        rep = certify_u_step(V, U, X, Y, sizes, lam2, rtol=1e-8)
+        rows.append(_row(f"u_step, V with a zero modality block (rank 1 < c = 2), {label}", rep, float(f(U) - fw)))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="verification/results/soundness.json")
     a = ap.parse_args(argv)
     rows: list[dict] = []
-    for case in (case_small_directions, case_histograms_centred, case_conditioning, case_overflow, case_units):
+    for case in (case_small_directions, case_histograms_centred, case_conditioning, case_overflow, case_units,
+                 case_rank_deficient_v):
         try:
             case(rows)
         except DataError as exc:
