@@ -117,9 +117,7 @@ def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequenc
 #: Relative slack for comparing a certified lower bound with an attained value: the rounding of
 #: two evaluations of F, not an allowance of the certificates (they carry their own).
 _EVAL_RTOL = 1e-12
-_TERM_NAMES = {"perturbation": "data-perturbation allowance (backward-error model of the QR/SVD times the "
-                               "displacement the weakest curved direction allows)",
-               "kappa": "payment for the dual candidate's weight on flat directions",
+_TERM_NAMES = {"perturbation": "data-perturbation allowance", "kappa": "payment for the dual weight on flat directions",
                "curved": "excess along curved directions", "flat": "decrease along flat directions",
                "penalty_gap": "penalty gap"}
 
@@ -164,12 +162,15 @@ def step_verdict(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[str
     terms = next((t.get("terms") or {} for t in solved if t["objective"] - t["bound"] == lo), {})
     parts = {k: terms.get(k, 0.0) for k in _TERM_NAMES}
     big = max(parts, key=lambda k: parts[k]) if any(v > 0 for v in parts.values()) else ""
-    detail = f"; largest term: {_TERM_NAMES[big]}, {parts[big]:.3g}" if big else ""
-    agree = (f"the solvers agree to {(float(vals.max()) - f_min) / abs(f_min):.2g} relative"
-             if len(solved) > 1 else f"{s['solver']} is the only step solver that finished")
-    return "INCOMPLETE", (f"not certified to {rtol:g}: {agree}, but the best certified lower bound is "
-                          f"{(f - lo) / abs(f):.2g} relative below {s['solver']}'s value (the certificate is loose "
-                          f"here{detail})"), lo
+    detail = f"; largest term of that bound: {_TERM_NAMES[big]} {parts[big]:.3g}, docs/mathematics.md §7" if big else ""
+    if len(solved) == 1:
+        return "INCOMPLETE", (f"not certified to {rtol:g}: {s['solver']} is the only step solver that finished and "
+                              f"its bound is {(f - lo) / abs(f):.2g} relative, so an inaccurate solver cannot be told "
+                              f"from a loose certificate{detail}"), lo
+    spread = (float(vals.max()) - f_min) / abs(f_min)
+    return "INCOMPLETE", (f"not certified to {rtol:g}: the solvers agree to {spread:.2g} relative but the best "
+                          f"certified lower bound is {(f - lo) / abs(f):.2g} relative below {s['solver']}'s value: "
+                          f"the certificate is loose here, not (as far as the solvers show) a solver{detail}"), lo
 
 
 def step_agreement(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[bool, float]:

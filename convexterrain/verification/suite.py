@@ -51,19 +51,30 @@ class SuiteReport:
         """True iff no *check* failed (findings and incomplete runs do not count)."""
         return not any(r.verdict == "FAIL" for r in self.rows)
 
+    @property
+    def verdict(self) -> str:
+        """FAIL if a check failed, INCOMPLETE if none failed but some could not be completed, else PASS."""
+        if not self.ok:
+            return "FAIL"
+        return "INCOMPLETE" if any(r.role == "check" and r.verdict == "INCOMPLETE" for r in self.rows) else "PASS"
+
     def table(self) -> str:
         """A plain-text terminal table: check, verdict, figures."""
         w1 = max([len("check")] + [len(r.check) for r in self.rows])
         w2 = max([len("verdict")] + [len(r.verdict) for r in self.rows])
         lines = [f"{'check':<{w1}}  {'verdict':<{w2}}  figures", f"{'-' * w1}  {'-' * w2}  {'-' * 7}"]
         lines += [f"{r.check:<{w1}}  {r.verdict:<{w2}}  {r.figures}" for r in self.rows]
-        lines.append(f"overall: {'PASS' if self.ok else 'FAIL'} ({sum(r.role == 'check' for r in self.rows)} checks, "
+        lines.append(f"overall: {self.verdict} ({sum(r.role == 'check' for r in self.rows)} checks, "
                      f"{sum(r.role == 'finding' for r in self.rows)} findings, {self.runtime:.1f} s)")
+        if self.verdict == "INCOMPLETE":
+            lines.append("no check failed; not completed to the tolerance: "
+                         + ", ".join(r.check for r in self.rows if r.role == "check" and r.verdict == "INCOMPLETE")
+                         + " (each row says why)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
         return jsonable({
-            "ok": self.ok, "params": self.params, "runtime_seconds": self.runtime,
+            "ok": self.ok, "verdict": self.verdict, "params": self.params, "runtime_seconds": self.runtime,
             "checks": [{"check": r.check, "role": r.role, "verdict": r.verdict, "figures": r.figures,
                         "report": r.report.to_dict() if r.report is not None else None} for r in self.rows],
         })

@@ -153,5 +153,20 @@ def test_step_verdict_tells_an_inaccurate_solver_from_a_loose_certificate():
     loose = [_step("a", 10.0 + 1e-9, 1e-3, {"perturbation": 8e-4, "kappa": 2e-4}), _step("b", 10.0, 2e-3)]
     verdict, why, _ = cv.crosscheck.step_verdict(loose, rtol=1e-6)
     assert verdict == "INCOMPLETE" and "loose" in why and "data-perturbation" in why and "\n" not in why
+    verdict, why, _ = cv.crosscheck.step_verdict(loose[:1], rtol=1e-6)
+    assert verdict == "INCOMPLETE" and "only step solver" in why and "cannot be told" in why
     verdict, why, _ = cv.crosscheck.step_verdict([{"solver": "mm", "status": "time limit"}])
     assert verdict == "INCOMPLETE" and "mm time limit" in why
+
+
+def test_suite_verdict_says_incomplete_and_which_checks():
+    from convexterrain.verification.suite import SuiteReport, SuiteRow
+
+    rows = [SuiteRow("a", "check", "PASS", ""), SuiteRow("b", "check", "INCOMPLETE", "why"),
+            SuiteRow("c", "finding", "FINDING", "")]
+    rep = SuiteReport(rows=rows)
+    assert rep.ok and rep.verdict == "INCOMPLETE" and rep.to_dict()["verdict"] == "INCOMPLETE"
+    assert "overall: INCOMPLETE" in rep.table() and "not completed to the tolerance: b " in rep.table()
+    rep.rows.append(SuiteRow("d", "check", "FAIL", ""))
+    assert not rep.ok and rep.verdict == "FAIL"
+    assert SuiteReport(rows=rows[:1]).verdict == "PASS"
