@@ -116,10 +116,14 @@ def test_u_step_agrees_with_clarabel_and_mm(inst):
     p = TRALProblem.from_arrays(X, Y, Z, sizes, 0.0, lam2)
     _close(p.objective(V, U), p.objective(V, Uc), tight)
     assert p.objective(V, U) <= p.objective(V, Um) + RTOL * max(1.0, p.objective(V, Um))
-    # The verification suite's bound is sound but can be loose here (see the xfail below), so
-    # only its lower bound is checked against the attained values.
+    # The verification suite's independent certificate: its lower bound is below the attained
+    # values, and fast's point certifies (before the U-step radius of docs/mathematics.md §7 the
+    # zeroed modality left only the all-flat split finite: 22 of 300 such draws failed, bound up
+    # to 2.0 relative; the test below is one of them).
     attained = min(p.objective(V, U), p.objective(V, Uc))
-    assert certify_u_step(V, U, X, Y, sizes, lam2).lower_bound <= attained + 1e-12 * max(1.0, attained)
+    cert = certify_u_step(V, U, X, Y, sizes, lam2)
+    assert cert.lower_bound <= attained + 1e-12 * max(1.0, attained)
+    assert cert.ok, cert.summary
 
 
 def test_u_step_certificate_is_tight_when_a_modality_of_v_is_zero():
