@@ -15,7 +15,7 @@ import numpy as np
 
 from .._validation import as_float_matrix, check_modality_sizes
 from ..errors import DataError
-from .norms import ANorm, RNorm
+from .penalties import ANorm, RNorm
 from .stats import LeastSquaresData
 
 
@@ -46,7 +46,7 @@ def objective_terms(
     AV = data.A @ V
     rep = float(np.sum((AV - data.Bz) ** 2) + data.cz)
     beh = float(np.sum((AV @ U - data.By) ** 2) + data.cy)
-    return ObjectiveTerms(rep, beh, RNorm(sizes).value(V), ANorm(sizes).value(V, U), float(lam1), float(lam2))
+    return ObjectiveTerms(rep, beh, RNorm(sizes).norm(V), ANorm(sizes).norm(V, U), float(lam1), float(lam2))
 
 
 def check_lambdas(lam1: float, lam2: float | None = None) -> None:
@@ -59,17 +59,18 @@ def check_lambdas(lam1: float, lam2: float | None = None) -> None:
             raise DataError(f"{name} must be a finite number >= 0, got {lam!r}")
 
 
+def check_block(a: object, name: str, shape: tuple[int, int], dims: str = "") -> np.ndarray:
+    """A V or U argument of the given shape (1-D accepted as one column)."""
+    m = as_float_matrix(a, name, allow_1d=True)
+    if m.shape != shape:
+        raise DataError(f"{name} must have shape {dims + ' = ' if dims else ''}{shape}, got {m.shape}")
+    return m
+
+
 def check_vu(V: object, U: object, d: int, c: int, r: int) -> tuple[np.ndarray, np.ndarray]:
     """Validate V (d × c) and U (c × r) against the data dimensions."""
-    V = as_float_matrix(V, "V", allow_1d=True)
-    if V.shape != (d, c):
-        raise DataError(f"V must have shape (d, c) = ({d}, {c}), got {V.shape}")
-    if U is None:
-        return V, None
-    U = as_float_matrix(U, "U", allow_1d=True)
-    if U.shape != (c, r):
-        raise DataError(f"U must have shape (c, r) = ({c}, {r}), got {U.shape}")
-    return V, U
+    V = check_block(V, "V", (d, c), "(d, c)")
+    return V, (None if U is None else check_block(U, "U", (c, r), "(c, r)"))
 
 
 def tral_objective_terms(
