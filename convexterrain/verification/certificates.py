@@ -21,7 +21,9 @@ min q ≤ h(V) + min(q(V) − cz − cy, ‖R_M M^{-1/2}‖²), and S_T = A_T + 
 singular value is below the factorisation's backward error) and S has weight on it that no
 penalty pays for, the bound is infinite and ``reason`` names the direction's modality and
 size. With λ = 0, S = 0 and the bound is always finite. The U-step is the same with the
-design AV and M = I; Eq. (3) separates over the columns of V.
+design AV and M = I, searched only along range(Vᵀ) (F depends on U only through VU), where
+the A-norm confines the sublevel set whenever the exact rank of V is known (:meth:`UStepCertifier._radius`);
+Eq. (3) separates over the columns of V.
 
 Strong convexity. F_U is μ-strongly convex with μ = 2 λ_min(G)(1 + λ_min(UUᵀ)); for the
 exact subgradient g, F_U(V) − min F_U ≤ ‖g‖²/(2μ), infinite unless every direction is
@@ -428,7 +430,7 @@ class UStepCertifier:
         (columns), where ‖VΔ‖_F ≥ σ₊(V) ‖Δ‖_F. On the sublevel set λ2 ‖VU'‖_F ≤ λ2 A(V, U') ≤ ρ,
         so ‖Δ‖_F ≤ (ρ/λ2 + ‖VU‖_F) / σ₊(V). Infinite when λ2 = 0 or when σ₊(V) is not certified.
         """
-        if self.sigma_plus == 0.0 and not np.any(self.Vn):
+        if not np.any(self.Vn):
             return 0.0  # V = 0: F_V is constant, Δ ∈ range(Vᵀ) = {0}
         if self.l2n <= 0 or self.sigma_plus <= 0:
             return float("inf")
