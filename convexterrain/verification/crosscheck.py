@@ -164,15 +164,6 @@ def step_verdict(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[str
                           f"the certificate is loose here, not (as far as the solvers show) a solver{detail}"), lo
 
 
-def step_agreement(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[bool, float]:
-    """Whether the solved V-steps of :func:`crosscheck_v_step` agree, each certified (:func:`step_verdict` PASS).
-
-    Returns (ok, the largest certified lower bound L*); ok is false when no step solver succeeded.
-    """
-    verdict, _, lo = step_verdict(steps, rtol)
-    return verdict == "PASS", lo
-
-
 def crosscheck_solvers(
     problem: TRALProblem,
     solvers: Sequence[str] = ("paper", "mm", "alternating[clarabel]", "alternating[scs]", "alternating[osqp]", "fast"),
