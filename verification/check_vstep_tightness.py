@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
               f"curved {t['curved']:.3g}")
     s = cert.spec
     weakest = (s.s[s.s_low > 0][-5:] / s.smax).tolist()
-    out = {"script": "verification/check_vstep_tightness.py", "best_objective": best, "best_lower_bound": lo, "rows": rows, "mm_iterations": res.n_iter,
+    out = {"script": "verification/check_vstep_tightness.py", "best_objective": best, "best_lower_bound": lo,
+           "rows": rows, "mm_iterations": res.n_iter,
            "mm_status": res.status, "smallest_curved_singular_values_relative": weakest,
            "flat_directions": int(np.count_nonzero(s.s_low == 0)), "backward_error_relative": s.err / s.smax,
            "seconds": time.perf_counter() - t0, "versions": versions(), "lam1": 0.1, "lam2": 0.1}
