@@ -23,7 +23,7 @@ from ..tral.problem import TRALProblem
 from ..tral.stats import check_arrays
 from .certificates import DEFAULT_RTOL, VStepCertifier
 from .convexity import DENSE_LIMIT, convexity_probe_on
-from .crosscheck import crosscheck_v_step, run_solver, step_agreement
+from .crosscheck import crosscheck_v_step, run_solver, step_verdict
 from .decrease import decrease_facts, objective_decrease
 from .kkt import kkt_v_step_from
 from .partial import certify_partial_problem
@@ -54,19 +54,30 @@ class SuiteReport:
         """True iff no *check* failed (findings and incomplete runs do not count)."""
         return not any(r.verdict == "FAIL" for r in self.rows)
 
+    @property
+    def verdict(self) -> str:
+        """FAIL if a check failed, INCOMPLETE if none failed but some could not be completed, else PASS."""
+        if not self.ok:
+            return "FAIL"
+        return "INCOMPLETE" if any(r.role == "check" and r.verdict == "INCOMPLETE" for r in self.rows) else "PASS"
+
     def table(self) -> str:
         """A plain-text terminal table: check, verdict, figures."""
         w1 = max([len("check")] + [len(r.check) for r in self.rows])
         w2 = max([len("verdict")] + [len(r.verdict) for r in self.rows])
         lines = [f"{'check':<{w1}}  {'verdict':<{w2}}  figures", f"{'-' * w1}  {'-' * w2}  {'-' * 7}"]
         lines += [f"{r.check:<{w1}}  {r.verdict:<{w2}}  {r.figures}" for r in self.rows]
-        lines.append(f"overall: {'PASS' if self.ok else 'FAIL'} ({sum(r.role == 'check' for r in self.rows)} checks, "
+        lines.append(f"overall: {self.verdict} ({sum(r.role == 'check' for r in self.rows)} checks, "
                      f"{sum(r.role == 'finding' for r in self.rows)} findings, {self.runtime:.1f} s)")
+        if self.verdict == "INCOMPLETE":
+            lines.append("no check failed; not completed to the tolerance: "
+                         + ", ".join(r.check for r in self.rows if r.role == "check" and r.verdict == "INCOMPLETE")
+                         + " (each row says why)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
         return jsonable({
-            "ok": self.ok, "params": self.params, "runtime_seconds": self.runtime,
+            "ok": self.ok, "verdict": self.verdict, "params": self.params, "runtime_seconds": self.runtime,
             "checks": [{"check": r.check, "role": r.role, "verdict": r.verdict, "figures": r.figures,
                         "report": r.report.to_dict() if r.report is not None else None} for r in self.rows],
         })
@@ -193,14 +204,15 @@ def run_suite(
                 ["osqp"] if conic_not_applicable("osqp", problem.lam1, problem.lam2) is None else [])
         say(f"V-step cross-check at the U of {best}: {', '.join(step_solvers)}")
         steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, mm_time_limit=max(2.0, time_budget / 4))
-        step_ok, _ = step_agreement(steps, rtol)
+        step_v, step_why, _ = step_verdict(steps, rtol)
         step_figs = "; ".join(
             f"{s['solver']} {s['objective']:.10g} (bound {fmt(s['bound'])}, {s['seconds']:.2f} s)"
             if s["status"] == "ok" else f"{s['solver']} {s['status']}"
             for s in steps
-        )
-        rows.append(SuiteRow("crosscheck[v_step]", "check", "PASS" if step_ok else "FAIL", step_figs,
-                             Report("crosscheck[v_step]", step_ok, "V-step solvers", {"steps": steps})))
+        ) + (f" -- {step_why}" if step_why else "")
+        rows.append(SuiteRow("crosscheck[v_step]", "check", step_v, step_figs,
+                             Report("crosscheck[v_step]", step_v == "PASS", step_why or "V-step solvers agree, each "
+                                    "certified", {"steps": steps, "verdict": step_v, "reason": step_why})))
     say("Eq. (3) with clarabel and its group-lasso certificate")
     try:
         # Eq. (3) is the V-step with Y = 0 and U = 0: the same factorisation without the controls.
