@@ -37,12 +37,22 @@ from .. import __version__, features
 from ..data import TerrainDataset
 from ..errors import DataError
 from ..features.frames import WINDOW_S, frame_features
-from ..sim.run import as_seed_sequence, check_resolution, frame_times, run_duration, run_seed, simulate_run
+from ..sim.conditions import MIXED_PARTNER_FRACTION, MIXED_PATCH_WAVELENGTH, SensingConditions
+from ..sim.run import (
+    as_seed_sequence,
+    check_resolution,
+    child_rng,
+    frame_times,
+    run_duration,
+    run_seed,
+    simulate_run,
+)
 from ..sim.terrain import TERRAINS, MixedTerrain, TerrainParams, resolve_terrain
 
 SIM_VERSION = "1"  # bump when the physics, expert or sampling change the data
 WINDOW = WINDOW_S  # s of proprioception before each frame that feed its features
 CONTROL_NAMES = ("linear_velocity", "angular_velocity")
+_MIXING = 7  # seed component of a run's mixing draw, after the seven of sim/run.py
 
 
 def usable_frames(duration: float) -> np.ndarray:
@@ -77,8 +87,9 @@ def _check_int(value: object, name: str, lo: int) -> int:
 
 def _features_for_run(task: tuple) -> tuple[np.ndarray, np.ndarray, dict]:
     """Worker: simulate one run, render its kept frames, extract one feature row per frame."""
-    terrain, ss, width, height, keep = task
-    run = simulate_run(terrain, ss, width=width, height=height, keep_frames=None)
+    terrain, ss, width, height, keep, *rest = task  # a sixth element: SensingConditions
+    run = simulate_run(terrain, ss, width=width, height=height, keep_frames=None,
+                       conditions=rest[0] if rest else None)
     t_imu, imu = run.streams["imu"]
     t_od, od = run.streams["odometry"]
     imu_stream, odom_stream = (t_imu, imu[:, :3], imu[:, 3:]), (t_od, od[:, :2].mean(axis=1), od[:, 2])
@@ -119,14 +130,34 @@ def _init_worker() -> None:
     cv2.setNumThreads(1)  # one process per core already
 
 
+def mixed_partner(p: TerrainParams, ss: np.random.SeedSequence, params: list, share: float) -> TerrainParams | None:
+    """The partner terrain of a run under ``SensingConditions.mixed_share``, or None (a pure run).
+
+    One draw from the run's own seed decides whether the run is mixed, a second which of the
+    other terrains of the same setting (indoor / outdoor) it is mixed with; no draw is made
+    when ``share == 0``, so the default plan is unchanged.
+    """
+    if share == 0 or not isinstance(p, TerrainParams):
+        return None
+    partners = [q for q in params if isinstance(q, TerrainParams) and q.name != p.name and q.indoor == p.indoor]
+    rng = child_rng(ss, _MIXING)
+    mixed = rng.random() < share
+    if not mixed or not partners:
+        return None
+    return partners[int(rng.integers(len(partners)))]
+
+
 def plan_runs(runs_per_terrain: int = 20, seed: int = 0, width: int = 640, height: int = 480,
-              n_instances: int = 4000, terrains: object = None) -> tuple[list, list, list, list]:
+              n_instances: int = 4000, terrains: object = None,
+              conditions: SensingConditions | None = None) -> tuple[list, list, list, list]:
     """Which runs :func:`simulate_dataset` simulates and which of their frames it keeps (module docstring).
 
     Returns
     -------
     params : the terrain parameters, in label order.
-    tasks : one ``(params, seed_sequence, width, height, keep)`` per run with kept frames.
+    tasks : one ``(params, seed_sequence, width, height, keep)`` per run with kept frames; with
+        ``conditions`` the terrain of a mixed run is a :class:`MixedTerrain` (labelled with its
+        dominant terrain) and ``conditions`` is appended as a sixth element.
     labels, run_ids : per task, the terrain label and run id of each kept frame.
     """
     runs_per_terrain = _check_int(runs_per_terrain, "runs_per_terrain", 1)
@@ -161,7 +192,13 @@ def plan_runs(runs_per_terrain: int = 20, seed: int = 0, width: int = 640, heigh
             if k == 0:
                 continue
             keep = u[np.round(np.linspace(0, u.size - 1, int(k))).astype(np.int64)]
-            tasks.append((p, seeds[i][j], width, height, keep))
+            if conditions is None:
+                tasks.append((p, seeds[i][j], width, height, keep))
+            else:
+                partner = mixed_partner(p, seeds[i][j], params, conditions.mixed_share)
+                ground = p if partner is None else MixedTerrain(p, partner, MIXED_PARTNER_FRACTION,
+                                                                MIXED_PATCH_WAVELENGTH)
+                tasks.append((ground, seeds[i][j], width, height, keep, conditions))
             labels.append(np.full(int(k), i))
             run_ids.append(np.full(int(k), i * runs_per_terrain + j))
 
@@ -170,7 +207,7 @@ def plan_runs(runs_per_terrain: int = 20, seed: int = 0, width: int = 640, heigh
 
 def simulate_dataset(runs_per_terrain: int = 20, seed: int = 0, width: int = 640, height: int = 480,
                      n_instances: int = 4000, terrains: object = None, progress: bool = True,
-                     n_jobs: int = 1) -> TerrainDataset:
+                     n_jobs: int = 1, conditions: SensingConditions | None = None) -> TerrainDataset:
     """Build the simulated TRAL dataset (TRAL paper Sec. V-A / V-B).
 
     Parameters
@@ -189,6 +226,11 @@ def simulate_dataset(runs_per_terrain: int = 20, seed: int = 0, width: int = 640
         A tqdm bar over runs on stderr.
     n_jobs : int
         Worker processes; the result does not depend on it.
+    conditions : SensingConditions, optional
+        Camera and IMU noise, spread of the light, share of mixed-terrain runs
+        (:mod:`convexterrain.sim.conditions`). None (the default) and ``SensingConditions()``
+        give the same bytes; other values are recorded in ``meta["conditions"]`` and the
+        mixed runs in ``meta["mixed_runs"]`` (run id -> partner terrain).
 
     Returns
     -------
@@ -204,7 +246,12 @@ def simulate_dataset(runs_per_terrain: int = 20, seed: int = 0, width: int = 640
         or more instances than usable frames.
     """
     n_jobs = _check_int(n_jobs, "n_jobs", 1)
-    params, tasks, labels, run_ids = plan_runs(runs_per_terrain, seed, width, height, n_instances, terrains)
+    if conditions is not None and not isinstance(conditions, SensingConditions):
+        raise DataError(f"conditions must be SensingConditions, got {type(conditions).__name__}")
+    if conditions is not None and conditions.is_default:
+        conditions = None  # the default simulator, bit for bit
+    params, tasks, labels, run_ids = plan_runs(runs_per_terrain, seed, width, height, n_instances, terrains,
+                                               conditions)
     names = [p.name for p in params]
     runs_per_terrain, seed, n_instances = int(runs_per_terrain), int(seed), int(n_instances)
     width, height = int(width), int(height)
@@ -247,6 +294,10 @@ def simulate_dataset(runs_per_terrain: int = 20, seed: int = 0, width: int = 640
                            for k, v in asdict(features.FeatureConfig()).items()},
         "runs": summaries,
     }
+    if conditions is not None:
+        meta["conditions"] = conditions.as_dict()
+        meta["mixed_runs"] = {str(int(r[0])): t[0].b.name for t, r in zip(tasks, run_ids)
+                              if isinstance(t[0], MixedTerrain)}
     return TerrainDataset(X=X, Y=Y, terrain=np.concatenate(labels).astype(np.int64), terrain_names=tuple(names),
                           modalities=modalities, run_ids=np.concatenate(run_ids).astype(np.int64),
                           control_names=CONTROL_NAMES, meta=meta)

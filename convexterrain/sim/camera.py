@@ -137,8 +137,10 @@ def _regula_falsi(f_at, sa, fa, sb, fb, n: int) -> np.ndarray:
 class Camera:
     """Pinhole RGB-D camera of ``width × height`` pixels (horizontal field of view ``HFOV_DEG``)."""
 
-    def __init__(self, width: int, height: int):
+    def __init__(self, width: int, height: int, noise_scale: float = 1.0):
         self.width, self.height = int(width), int(height)
+        # Multiplier of both noise standard deviations (SensingConditions.camera_noise).
+        self.noise_scale = float(noise_scale)
         self.f = 0.5 * self.width / np.tan(np.radians(HFOV_DEG) / 2)
         self.cx, self.cy = (self.width - 1) / 2, (self.height - 1) / 2
         u = (np.arange(self.width, dtype=np.float32) - self.cx) / self.f
@@ -256,6 +258,8 @@ class Camera:
         # Photon (signal-dependent) and read noise, gamma 2 encoding, 8 bits. The noise is drawn
         # once per pixel for the three channels (luminance noise; chroma noise is not modelled).
         lum = cv2.cvtColor(col, cv2.COLOR_RGB2GRAY)
+        if self.noise_scale != 1:  # scaled only when asked, so the default frame is bit-identical
+            noise *= np.float32(self.noise_scale)
         col += (noise[..., 0] * np.sqrt(0.0004 * lum + 0.00002))[..., None]
         np.maximum(col, 0.0, out=col)
         np.sqrt(col, out=col)

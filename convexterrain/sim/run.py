@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import DataError
 from ..timeseries import resample_linear
 from .camera import Camera, Frame
+from .conditions import SensingConditions, spread_range
 from .expert import Expert
 from .heightfield import Heightfield, make_heightfield
 from .sensors import RATES, block_mean, clock
@@ -147,12 +148,12 @@ class Run:
         return t[sel], v[sel]
 
 
-def _lighting(terrain: Terrain, rng: np.random.Generator):
+def _lighting(terrain: Terrain, rng: np.random.Generator, spread: float = 1.0):
     p = terrain.a if isinstance(terrain, MixedTerrain) else terrain
     elev = math.radians(rng.uniform(*p.sun_elevation_deg))
     azim = rng.uniform(0, 2 * math.pi)
     light = np.array([math.cos(elev) * math.cos(azim), math.cos(elev) * math.sin(azim), math.sin(elev)])
-    intensity = float(rng.uniform(*p.light_intensity))
+    intensity = float(rng.uniform(*spread_range(*p.light_intensity, spread)))
     sky = (0.55, 0.55, 0.52) if p.indoor else (0.75, 0.80, 0.90)
     return light, intensity, p.ambient, tuple(min(1.0, s * intensity) for s in sky)
 
@@ -181,7 +182,7 @@ def _closed_loop(hf: Heightfield, expert: Expert, duration: float):
 
 
 def simulate_run(terrain: object, seed: object, duration: float | None = None, width: int = 640, height: int = 480,
-                 keep_frames: object = None) -> Run:
+                 keep_frames: object = None, conditions: SensingConditions | None = None) -> Run:
     """Simulate one run (TRAL paper Sec. V-A).
 
     Parameters
@@ -199,6 +200,9 @@ def simulate_run(terrain: object, seed: object, duration: float | None = None, w
         Camera frames to render. ``None`` renders none (streams only; frames can be
         rendered later with :meth:`Run.render`), ``"all"`` renders all of them (a 25 s run at
         640 × 480 is 750 frames of ~5.7 MB each: prefer a selection or :meth:`Run.render`).
+    conditions : SensingConditions, optional
+        Camera and IMU noise and the spread of the light between runs
+        (:mod:`.conditions`); the default changes nothing.
 
     Returns
     -------
@@ -211,6 +215,10 @@ def simulate_run(terrain: object, seed: object, duration: float | None = None, w
     """
     params = resolve_terrain(terrain)
     ss = as_seed_sequence(seed)
+    if conditions is None:
+        conditions = SensingConditions()
+    if not isinstance(conditions, SensingConditions):
+        raise DataError(f"conditions must be SensingConditions, got {type(conditions).__name__}")
     width, height = check_resolution(width, height)
     if duration is None:
         duration = run_duration(ss)
@@ -231,7 +239,7 @@ def simulate_run(terrain: object, seed: object, duration: float | None = None, w
 
     # 1. Ground and light. The ground reaches beyond anything the expert can drive in `duration`.
     hf = make_heightfield(params, child_rng(ss, _GROUND), length=1.15 * 1.1 * 1.5 * duration + 1.0)
-    light, intensity, ambient, sky = _lighting(params, child_rng(ss, _LIGHT))
+    light, intensity, ambient, sky = _lighting(params, child_rng(ss, _LIGHT), conditions.illumination_spread)
 
     # 2. Closed loop.
     expert = Expert(hf, child_rng(ss, _EXPERT), duration + 0.2)
@@ -258,8 +266,10 @@ def simulate_run(terrain: object, seed: object, duration: float | None = None, w
     t_imu = clock(rs, duration + 0.05, RATES["imu"])
     m = min(t_imu.shape[0], f_i.shape[0])
     t_imu, f_i, g_i, v_i = t_imu[:m], f_i[:m], g_i[:m], v_i[:m]
-    acc = f_i + rs.normal(0, 0.03, 3) + rs.standard_normal(f_i.shape) * (0.04 + 0.03 * np.abs(v_i))[:, None]
-    gyr = g_i + rs.normal(0, 0.002, 3) + rs.standard_normal(g_i.shape) * 0.004
+    # White-noise densities scaled by SensingConditions.imu_noise (× 1.0 is exact: default unchanged).
+    w_imu = conditions.imu_noise
+    acc = f_i + rs.normal(0, 0.03, 3) + rs.standard_normal(f_i.shape) * (w_imu * (0.04 + 0.03 * np.abs(v_i)))[:, None]
+    gyr = g_i + rs.normal(0, 0.002, 3) + rs.standard_normal(g_i.shape) * (0.004 * w_imu)
     streams["imu"] = (t_imu, np.hstack([acc, gyr]))
 
     def at(tt, a):
@@ -292,7 +302,7 @@ def simulate_run(terrain: object, seed: object, duration: float | None = None, w
                              at(times, rd.pitch), at(times, yawr)])
     run = Run(terrain=params.name, duration=duration, streams=streams, frame_times=times, controls=controls,
               resampled=resampled, truth=truth, _hf=hf, _radiance=hf.radiance(light, intensity, ambient), _sky=sky,
-              _poses=poses, _camera=Camera(width, height), _ss=ss)
+              _poses=poses, _camera=Camera(width, height, conditions.camera_noise), _ss=ss)
     run.frames = [run.render(int(i)) for i in keep]
     return run
 
