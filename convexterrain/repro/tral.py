@@ -17,11 +17,22 @@ table1/2.csv, .md   Tables I (familiar) and II (unfamiliar), ours beside the pap
 fig4/5/6.png        per-terrain box plots (familiar, unfamiliar); modality importance
 lambda_sweep.png    mean RMSE against λ
 claims.md, .json    each Sec. V claim with its verdict and evidence
+paired.csv, .md     every pair of methods compared over the same test runs: mean difference,
+                    bootstrap 95 % interval, Wilcoxon p, Holm-adjusted p (tral_stats.py)
+sweep_runs.csv      the difficulty sweep (tral_difficulty.py): every test run at every level
+sweep_fits.csv      the sweep's fits (chosen hyper-parameters, TRAL certificates)
+sweep.csv, .png     mean RMSE per level, protocol and method (bootstrap 95 % interval); figure
+sweep_paired.csv    the paired comparisons at each level (Holm within a level and protocol)
 ==================  ====================================================================
+
+Tables I and II carry extra rows marked † (not in the paper): the reference regressors of
+:mod:`.tral_reference` (global mean, oracle terrain mean, ridge, group lasso, gradient
+boosting), on the same folds, scaling and validation as every other row.
 
 ``--quick`` is a smoke test of the whole pipeline, not a result: 4 runs per terrain, the
 first 4 columns of every modality, 2 familiar and 2 unfamiliar folds, 3 TRAL iterations,
-no sweep, one timed frame at 160 × 120.
+no λ sweep, one timed frame at 160 × 120, and a difficulty sweep of two levels on a tiny
+dataset (:data:`.tral_difficulty.QUICK_DATASET`).
 """
 
 from __future__ import annotations
@@ -57,8 +68,8 @@ from .tral_claims import (
     stability_claim,
     timing_claims,
 )
-from .tral_outputs import draw_all, paper_rows, read_csv, write_csv, write_tables
-from .tral_paper import METHODS
+from .tral_outputs import LABELS, TABLE_ROWS, draw_all, paper_rows, read_csv, write_csv, write_tables
+from .tral_paper import METHODS, TABLE_NAMES
 from .tral_protocol import (
     GRIDS,
     GROUND_VELOCITY,
@@ -70,6 +81,9 @@ from .tral_protocol import (
     iter_splits,
     run_fold,
 )
+from .tral_reference import reference_rows
+from .tral_stats import write_paired
+from .tral_sweep import difficulty_manifest, run_sweep, summarise_sweep, sweep_figure, sweep_paired
 
 SWEEP_LAMBDAS = (0.05, 0.5, 5.0, 500.0)
 QUICK = {"runs_per_terrain": 4, "columns_per_modality": 4, "n_folds": 2, "unfamiliar_folds": 2, "max_iter": 3}
@@ -81,6 +95,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--solver", default="mm", help="TRAL solver (default mm)")
     parser.add_argument("--max-iter", type=int, default=None, help="TRAL iteration budget per fit (default 300)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the λ sweep")
+    parser.add_argument("--no-difficulty", action="store_true", help="skip the difficulty sweep (tral_difficulty.py)")
     parser.add_argument("--from-results", action="store_true",
                         help="only redraw tables, figures and claims from the files already in --out")
     parser.add_argument("--only", default=None,
@@ -234,6 +249,7 @@ def write_manifest(out: Path, args: argparse.Namespace, ds: TerrainDataset, cfg:
         "reproduction": "tral", "quick": quick, "seed": args.seed, "familiar_folds": n_folds,
         "unfamiliar_folds": unfamiliar_folds or len(ds.terrain_names), "tral": asdict(cfg),
         "grids": GRIDS, "inner_folds": INNER_FOLDS, "sweep_lambdas": list(SWEEP_LAMBDAS) if not quick else [],
+        "difficulty_sweep": difficulty_manifest(quick) if (out / "sweep_runs.csv").exists() else None,
         "quick_settings": QUICK if quick else None, "dataset": repr(ds),
         "dataset_meta": {k: ds.meta.get(k) for k in ("sim_version", "seed", "n_instances", "width", "height")},
         "git_revision": git_revision(), "versions": versions(), "wall_time_s": wall_time,
@@ -263,6 +279,12 @@ def finish(out: Path) -> list[dict]:
     claims = ordering_claims(tables)
     stab = stability_claim(out)
     claims += ([stab] if stab else []) + fig6_claims(out) + timing_claims(timing) + [naming_note()]
+    titles = {p: f"{TABLE_NAMES[p]}: {p} terrains" for p in TABLE_NAMES}
+    write_paired(out, list(TABLE_ROWS), LABELS, titles)
+    if (out / "sweep_runs.csv").exists():
+        summarise_sweep(out)
+        sweep_paired(out)
+        sweep_figure(out)
     atomic_write(out / "claims.json", lambda fh: json.dump(claims, fh, indent=1, ensure_ascii=False), binary=False)
     atomic_write(out / "claims.md", lambda fh: fh.write(claims_markdown(claims)), binary=False)
     return claims
@@ -298,7 +320,7 @@ def run(args: argparse.Namespace) -> int:
     # Folds and the sweep are independent tasks. The CSV files are rewritten after each
     # completed fold (in split order), so an interrupted run leaves usable partial results.
     tasks = [("sweep", (ds, cfg, args.seed, n_folds))] if sweep else []
-    tasks += [("fold", (ds, split, METHODS, cfg, args.seed)) for split in splits]
+    tasks += [("fold", (ds, split, METHODS + reference_rows(split.protocol), cfg, args.seed)) for split in splits]
     done: dict[int, object] = {}
     with tqdm(total=len(tasks), desc="TRAL reproduction", unit="task", disable=args.quiet) as bar:
         if args.jobs > 1:
@@ -313,11 +335,16 @@ def run(args: argparse.Namespace) -> int:
                 done[i] = _run_task(task)
                 _write_partial(out, tasks, done)
                 bar.update()
+    if not (args.no_difficulty or args.only):
+        run_sweep(out, quick, cfg, n_folds, args.seed, args.jobs, args.quiet)
+    else:
+        for name in ("sweep_runs.csv", "sweep_fits.csv", "sweep.csv", "sweep_paired.csv", "sweep.png"):
+            (out / name).unlink(missing_ok=True)
     write_timing(out, ds, quick, args.seed)
     write_manifest(out, args, ds, cfg, n_folds, unfamiliar_folds, time.perf_counter() - started)
     claims = finish(out)
     if not args.quiet:
-        for name in ("table1.md", "table2.md"):  # a run with --only may have one protocol only
+        for name in ("table1.md", "table2.md", "paired.md"):  # a run with --only may have one protocol only
             if (out / name).exists():
                 print((out / name).read_text())
         for c in claims:

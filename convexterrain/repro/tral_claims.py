@@ -38,6 +38,7 @@ def ordering_claims(tables: dict[str, list[dict]]) -> list[dict]:
     out = []
     baselines = ("LfD", "SMAL", "NoChar")
     for protocol, rows in tables.items():
+        rows = [r for r in rows if r["method"] in TABLES[protocol]]  # the paper's rows (no reference rows)
         ours = {r["method"]: float(r["rmse_mean"]) for r in rows}
         ours_er = {r["method"]: float(r["er_percent_mean"]) for r in rows}
         methods = list(ours)
@@ -65,7 +66,7 @@ def ordering_claims(tables: dict[str, list[dict]]) -> list[dict]:
                         "evidence": f"worst TRAL variant {worst_tral} {ours[worst_tral]:.3f}, best baseline "
                                     f"{best_base} {ours[best_base]:.3f} m/s"})
     if {"familiar", "unfamiliar"} <= tables.keys():
-        fam = {r["method"]: float(r["rmse_mean"]) for r in tables["familiar"]}
+        fam = {r["method"]: float(r["rmse_mean"]) for r in tables["familiar"] if r["method"] in TABLES["familiar"]}
         unf = {r["method"]: float(r["rmse_mean"]) for r in tables["unfamiliar"]}
         worse = [m for m in fam if m in unf and unf[m] > fam[m]]
         out.append({"claim": "all approaches have higher errors on unfamiliar than on familiar terrains (Sec. V-D)",

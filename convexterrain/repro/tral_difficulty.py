@@ -38,7 +38,8 @@ seed 0 (:data:`DATASET`). Level 0 is therefore *not* the dataset of Tables I and
 default simulator at this size (its numbers are the sweep's own reference).
 
 Methods per level (:data:`METHODS`): the baselines, TRAL at the paper's λ and the reference
-regressors; the three λ variants are left out to keep the sweep affordable. Folds as in
+regressors except the group lasso; the three λ variants and the group lasso (seconds per
+fit, five fits per fold) are left out to keep the sweep affordable on a shared machine. Folds as in
 Tables I and II (3 familiar, 5 unfamiliar). In the unfamiliar protocol, training runs whose
 patches are of the held-out terrain are dropped (else that terrain would be seen in training).
 
@@ -62,10 +63,11 @@ LEVELS: tuple[SensingConditions, ...] = (
 DATASET: dict = {"runs_per_terrain": 10, "seed": 0, "width": 320, "height": 240, "n_instances": 2000}
 
 #: Table rows run at every level (names of the TRAL reproduction's tables).
-METHODS: tuple[str, ...] = ("LfD", "SMAL", "NoChar", "TRAL", "GlobalMean", "OracleMean", "Ridge", "GroupLasso",
-                            "HistGB")
+METHODS: tuple[str, ...] = ("LfD", "SMAL", "NoChar", "TRAL", "GlobalMean", "OracleMean", "Ridge", "HistGB")
 
 #: ``--quick``: the easiest and the hardest level on a tiny dataset (a smoke test, not a result).
 QUICK_LEVELS: tuple[int, ...] = (0, 3)
-QUICK_DATASET: dict = {"runs_per_terrain": 2, "seed": 0, "width": 64, "height": 64, "n_instances": 36,
-                       "terrains": ("concrete", "grass", "mud")}
+#: The quick datasets keep the first QUICK_COLUMNS columns of every modality, as the quick reproduction does.
+QUICK_COLUMNS = 4
+QUICK_DATASET: dict = {"runs_per_terrain": 2, "seed": 0, "width": 96, "height": 72, "n_instances": 120,
+                       "terrains": ("concrete", "grass", "mud", "pebble")}

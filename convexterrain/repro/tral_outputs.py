@@ -18,6 +18,11 @@ import numpy as np
 from .._io import atomic_write
 from ..plots import importance_bars
 from .tral_paper import METHODS, PAPER_LABELS, TABLE_NAMES, TABLES
+from .tral_reference import REFERENCE_LABELS, REFERENCE_METHODS
+
+#: Every row a table may have: the paper's, then the reference regressors († not in the paper).
+TABLE_ROWS = METHODS + REFERENCE_METHODS
+LABELS = {**PAPER_LABELS, **REFERENCE_LABELS}
 
 PROTOCOL_OF_TABLE = {"table1": "familiar", "table2": "unfamiliar"}
 
@@ -48,17 +53,20 @@ def paper_rows() -> list[dict]:
 
 
 def summarise(runs: list[dict], fits: list[dict], protocol: str) -> list[dict]:
-    """One table row per method: mean (± std over test runs) of RMSE and ER beside the paper's."""
+    """One table row per method: mean (± std over test runs) of RMSE and ER beside the paper's.
+
+    Reference rows (not in the paper) have empty paper columns.
+    """
     out = []
-    for m in METHODS:
+    for m in TABLE_ROWS:
         r = [x for x in runs if x["protocol"] == protocol and x["method"] == m]
         if not r:
             continue
         rmse = np.array([float(x["rmse"]) for x in r])
         er = np.array([float(x["er_percent"]) for x in r])
         f = [x for x in fits if x["protocol"] == protocol and x["method"] == m]
-        paper = TABLES[protocol][m]
-        row = {"method": m, "label": PAPER_LABELS[m], "test_runs": rmse.size,
+        paper = TABLES[protocol].get(m, ("",) * 4)
+        row = {"method": m, "label": LABELS[m], "test_runs": rmse.size,
                "rmse_mean": rmse.mean(), "rmse_std": rmse.std(ddof=1) if rmse.size > 1 else 0.0,
                "paper_rmse_mean": paper[0], "paper_rmse_std": paper[1],
                "er_percent_mean": er.mean(), "er_percent_std": er.std(ddof=1) if er.size > 1 else 0.0,
@@ -75,15 +83,20 @@ def markdown_table(rows: list[dict], title: str) -> str:
     """The table in Markdown, ours beside the paper's."""
     head = ("| Approach | RMSE (m/s) | paper RMSE | ER (%) | paper ER (%) | train time (s) | TRAL fits certified |\n"
             "|---|---|---|---|---|---|---|\n")
-    lines = [f"**{title}** (mean ± standard deviation over test runs)\n", head]
+    lines = [f"**{title}** (mean ± standard deviation over test runs; † not in the paper: reference "
+             "regressors, hyper-parameters by validation on the training runs only)\n", head]
+
+    def paper(mean: object, std: object) -> str:
+        return "not in the paper" if mean in ("", None) else f"{float(mean):.2f} ± {float(std):.2f}"
+
     for r in rows:
         cert = r.get("certified_folds", "")
         if cert:
             cert += f" ({r['status']})"
         lines.append(f"| {r['label']} | {float(r['rmse_mean']):.3f} ± {float(r['rmse_std']):.3f} | "
-                     f"{float(r['paper_rmse_mean']):.2f} ± {float(r['paper_rmse_std']):.2f} | "
+                     f"{paper(r['paper_rmse_mean'], r['paper_rmse_std'])} | "
                      f"{float(r['er_percent_mean']):.2f} ± {float(r['er_percent_std']):.2f} | "
-                     f"{float(r['paper_er_percent_mean']):.2f} ± {float(r['paper_er_percent_std']):.2f} | "
+                     f"{paper(r['paper_er_percent_mean'], r['paper_er_percent_std'])} | "
                      f"{float(r['train_time_s_mean']):.1f} | {cert} |\n")
     return "".join(lines)
 

@@ -1,6 +1,7 @@
 """Protocols of the TRAL paper's Sec. V on a :class:`~convexterrain.TerrainDataset`.
 
-Two protocols, seven methods (LfD, SMAL, NoChar and the four TRAL variants of Sec. V-B):
+Two protocols, seven methods (LfD, SMAL, NoChar and the four TRAL variants of Sec. V-B), plus the
+reference regressors of :mod:`.tral_reference` (not in the paper):
 
 * familiar terrains (Sec. V-C, Table I, Fig. 4): train and test on all five terrains, the
   runs of each terrain dealt to ``n_folds`` folds, so no run is in training and test and
@@ -44,6 +45,8 @@ from ..metrics import per_run_scores
 from ..tral.problem import TRALProblem
 from ..verification import certify_partial_problem
 from .tral_paper import METHODS
+from .tral_reference import GRIDS as REFERENCE_GRIDS
+from .tral_reference import ORACLES, REFERENCE_METHODS, make_reference
 
 #: Hyper-parameter grids of the baselines, searched by validation on training runs only.
 #: Two points each: the full run shares two cores with other work and fits every grid
@@ -53,6 +56,7 @@ GRIDS: dict[str, list[dict]] = {
     "NoChar": [{"C": C} for C in (0.1, 1.0)],
     "LfD": [{"n_components": k, "n_pca": p} for k, p in ((4, 10), (10, 20))],
     "SMAL": [{"window": w, "lam": 10.0} for w in (1, 10)],
+    **REFERENCE_GRIDS,  # the reference regressors' (not in the paper; tral_reference.py)
 }
 
 #: Table row name -> TRAL variant name of :data:`convexterrain.VARIANTS`.
@@ -178,12 +182,16 @@ def make_estimator(method: str, params: dict, cfg: TRALConfig) -> object:
         lam1, lam2 = VARIANTS[TRAL_ROWS[method]]
         return TRAL(lam1=lam1, lam2=lam2, solver=cfg.solver, max_iter=cfg.max_iter, time_limit=cfg.time_limit,
                     tol=cfg.tol, **params)
+    if method in REFERENCE_METHODS:
+        return make_reference(method, params, GROUND_VELOCITY)
     return {"NoChar": NoChar, "LfD": LfD, "SMAL": SMAL}[method](**params)
 
 
 def fit_predict(est: object, Xtr: np.ndarray, Ytr: np.ndarray, ttr: np.ndarray, runs_tr: np.ndarray,
-                sizes: tuple[int, ...], Xte: np.ndarray, runs_te: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Fit and predict; SMAL also gets the run ids (its windows and HMM follow each run).
+                sizes: tuple[int, ...], Xte: np.ndarray, runs_te: np.ndarray,
+                terrain_te: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+    """Fit and predict; SMAL also gets the run ids (its windows and HMM follow each run), an
+    oracle the true terrain of the test rows (``terrain_te``).
 
     Returns the predictions, the training time and the prediction time per test sample (s).
     """
@@ -193,7 +201,10 @@ def fit_predict(est: object, Xtr: np.ndarray, Ytr: np.ndarray, ttr: np.ndarray, 
     else:
         est.fit(Xtr, Ytr, ttr, sizes)
     t1 = time.perf_counter()
-    pred = est.predict(Xte, run_ids=runs_te) if isinstance(est, SMAL) else est.predict(Xte)
+    if isinstance(est, SMAL):
+        pred = est.predict(Xte, run_ids=runs_te)
+    else:
+        pred = est.predict(Xte) if terrain_te is None else est.predict(Xte, terrain=terrain_te)
     t2 = time.perf_counter()
     return pred, t1 - t0, (t2 - t1) / Xte.shape[0]
 
@@ -258,11 +269,12 @@ def run_fold(ds: TerrainDataset, split: Split, methods: tuple[str, ...], cfg: TR
     out = FoldResult()
     key = {"protocol": split.protocol, "fold": split.fold, "held_out": split.held_out}
     for method in methods:
-        if method not in METHODS:
-            raise DataError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+        if method not in METHODS + REFERENCE_METHODS:
+            raise DataError(f"unknown method {method!r}; choose from {', '.join(METHODS + REFERENCE_METHODS)}")
         params, validation = select_params(method, Xtr, Ytr, ttr, runs_tr, sizes, cfg, seed)
         est = make_estimator(method, params, cfg)
-        pred, train_time, predict_time = fit_predict(est, Xtr, Ytr, ttr, runs_tr, sizes, Xte, runs_te)
+        pred, train_time, predict_time = fit_predict(est, Xtr, Ytr, ttr, runs_tr, sizes, Xte, runs_te,
+                                                     tte if method in ORACLES else None)
         scores = per_run_scores(Yte[:, GROUND_VELOCITY], pred[:, GROUND_VELOCITY], runs_te)
         for run, (r, er) in scores.items():
             out.runs.append({**key, "method": method, "run": run, "terrain": terrain_of_run[run],
