@@ -38,8 +38,12 @@ seed 0 (:data:`DATASET`). Level 0 is therefore *not* the dataset of Tables I and
 default simulator at this size (its numbers are the sweep's own reference).
 
 Methods per level (:data:`METHODS`): the baselines, TRAL at the paper's λ and the reference
-regressors except the group lasso; the three λ variants and the group lasso (seconds per
-fit, five fits per fold) are left out to keep the sweep affordable on a shared machine. Folds as in
+regressors except the group lasso and gradient boosting; the three λ variants and these two
+(the costliest fits) are left out to keep the sweep affordable on a shared machine.
+Gradient boosting was in the list first and was removed after the first two folds of
+level 0 showed it took about 60 % of each fold's time (≈ 5 min per fold on the loaded
+machine); only timings were looked at, no scores, and its rows of those two folds are
+discarded. Folds as in
 Tables I and II (3 familiar, 5 unfamiliar). In the unfamiliar protocol, training runs whose
 patches are of the held-out terrain are dropped (else that terrain would be seen in training).
 
@@ -63,7 +67,7 @@ LEVELS: tuple[SensingConditions, ...] = (
 DATASET: dict = {"runs_per_terrain": 10, "seed": 0, "width": 320, "height": 240, "n_instances": 2000}
 
 #: Table rows run at every level (names of the TRAL reproduction's tables).
-METHODS: tuple[str, ...] = ("LfD", "SMAL", "NoChar", "TRAL", "GlobalMean", "OracleMean", "Ridge", "HistGB")
+METHODS: tuple[str, ...] = ("LfD", "SMAL", "NoChar", "TRAL", "GlobalMean", "OracleMean", "Ridge")
 
 #: ``--quick``: the easiest and the hardest level on a tiny dataset (a smoke test, not a result).
 QUICK_LEVELS: tuple[int, ...] = (0, 3)
