@@ -96,6 +96,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-iter", type=int, default=None, help="TRAL iteration budget per fit (default 300)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the λ sweep")
     parser.add_argument("--no-difficulty", action="store_true", help="skip the difficulty sweep (tral_difficulty.py)")
+    parser.add_argument("--difficulty-only", action="store_true",
+                        help="run only the difficulty sweep (merge it into a full run with --from-results --merge)")
     parser.add_argument("--from-results", action="store_true",
                         help="only redraw tables, figures and claims from the files already in --out")
     parser.add_argument("--only", default=None,
@@ -261,9 +263,26 @@ def write_manifest(out: Path, args: argparse.Namespace, ds: TerrainDataset, cfg:
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
 
 
+def record_sweep(out: Path, quick: bool) -> None:
+    """Add the difficulty sweep's settings to a manifest written before its files were merged in."""
+    path = out / "manifest.json"
+    if not (path.exists() and (out / "sweep_runs.csv").exists()):
+        return
+    manifest = json.loads(path.read_text())
+    if manifest.get("difficulty_sweep") is None:
+        manifest["difficulty_sweep"] = {**difficulty_manifest(quick),
+                                        "note": "sweep run by a separate process; files merged by --from-results"}
+        atomic_write(path, lambda fh: json.dump(manifest, fh, indent=1, default=str), binary=False)
+
+
 def merge_results(out: Path, other: Path) -> None:
     """Append the per-fold files of another results directory (folds run as separate processes)."""
+    for name in ("sweep_runs.csv", "sweep_fits.csv"):  # a sweep run on its own: its files as they are
+        if (other / name).exists() and not (out / name).exists():
+            write_csv(out / name, read_csv(other / name))
     for name in ("runs.csv", "fits.csv", "importance.csv"):
+        if not (other / name).exists():
+            continue
         mine = read_csv(out / name) if (out / name).exists() else []
         seen = {(r["protocol"], r["fold"]) for r in mine}
         mine += [r for r in read_csv(other / name) if (r["protocol"], r["fold"]) not in seen]
@@ -303,11 +322,19 @@ def run(args: argparse.Namespace) -> int:
                 write_timing(out, ds, bool(args.quick), args.seed)
             if not (out / "manifest.json").exists():
                 write_manifest(out, args, ds, cfg, n_folds, unfamiliar_folds, None)
+        record_sweep(out, bool(args.quick))
         for c in finish(out):
             print(f"[{c['verdict'] or '-'}] {c['claim']}")
         return 0
     started = time.perf_counter()
     ds, cfg, n_folds, unfamiliar_folds = _setup(args)
+    if args.difficulty_only:
+        run_sweep(out, bool(args.quick), cfg, n_folds, args.seed, args.jobs, args.quiet)
+        summarise_sweep(out)
+        sweep_paired(out)
+        sweep_figure(out)
+        print(f"difficulty sweep in {out} ({time.perf_counter() - started:.0f} s)")
+        return 0
     quick = bool(args.quick)
     splits = list(iter_splits(ds, n_folds, args.seed, unfamiliar_folds))
     if args.only:

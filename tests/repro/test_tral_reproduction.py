@@ -8,8 +8,11 @@ import pytest
 
 from convexterrain.cli import main
 from convexterrain.repro.tral_claims import ordering_claims, stability_claim
+from convexterrain.repro.tral_difficulty import METHODS as SWEEP_METHODS
+from convexterrain.repro.tral_difficulty import QUICK_LEVELS
 from convexterrain.repro.tral_outputs import summarise, write_csv
 from convexterrain.repro.tral_paper import METHODS, TABLES
+from convexterrain.repro.tral_reference import reference_rows
 
 
 def read(path):
@@ -27,7 +30,8 @@ def quick_out(tmp_path_factory):
 def test_quick_run_writes_every_output(quick_out):
     for name in ("manifest.json", "paper_numbers.csv", "runs.csv", "fits.csv", "importance.csv", "timing.json",
                  "table1.csv", "table1.md", "table2.csv", "table2.md", "fig4.png", "fig5.png", "fig6.png",
-                 "claims.md", "claims.json"):
+                 "claims.md", "claims.json", "paired.csv", "paired.md", "sweep_runs.csv", "sweep.csv",
+                 "sweep_paired.csv", "sweep.png"):
         assert (quick_out / name).stat().st_size > 0, name
     manifest = json.loads((quick_out / "manifest.json").read_text())
     assert manifest["quick"] and manifest["tral"]["solver"] == "mm" and "numpy" in manifest["versions"]
@@ -37,13 +41,50 @@ def test_tables_are_the_means_of_the_runs_beside_the_paper(quick_out):
     runs = read(quick_out / "runs.csv")
     for table, protocol in (("table1.csv", "familiar"), ("table2.csv", "unfamiliar")):
         rows = {r["method"]: r for r in read(quick_out / table)}
-        assert list(rows) == list(METHODS)
+        assert list(rows) == list(METHODS + reference_rows(protocol))
         for m, r in rows.items():
             mine = [float(x["rmse"]) for x in runs if x["protocol"] == protocol and x["method"] == m]
             assert float(r["rmse_mean"]) == pytest.approx(np.mean(mine))
-            assert float(r["paper_rmse_mean"]) == TABLES[protocol][m][0]
-            assert float(r["paper_er_percent_mean"]) == TABLES[protocol][m][2]
+            if m in METHODS:
+                assert float(r["paper_rmse_mean"]) == TABLES[protocol][m][0]
+                assert float(r["paper_er_percent_mean"]) == TABLES[protocol][m][2]
+            else:
+                assert r["paper_rmse_mean"] == "" and r["label"].endswith("†")
+        assert "not in the paper" in (quick_out / table.replace(".csv", ".md")).read_text()
         assert all("/" in rows[m]["certified_folds"] for m in ("lambda12=0", "lambda1=0", "lambda2=0", "TRAL"))
+
+
+def test_paired_statistics_are_the_runs_paired(quick_out):
+    runs = read(quick_out / "runs.csv")
+    pairs = read(quick_out / "paired.csv")
+    n_methods = {p: len(METHODS + reference_rows(p)) for p in ("familiar", "unfamiliar")}
+    for protocol, k in n_methods.items():
+        mine = [r for r in pairs if r["protocol"] == protocol]
+        assert len(mine) == k * (k - 1) // 2  # every pair of methods, once
+        row = next(r for r in mine if {r["a"], r["b"]} == {"TRAL", "Ridge"})
+        mine_runs = [x for x in runs if x["protocol"] == protocol]
+        a = {(x["fold"], x["run"]): float(x["rmse"]) for x in mine_runs if x["method"] == row["a"]}
+        b = {(x["fold"], x["run"]): float(x["rmse"]) for x in mine_runs if x["method"] == row["b"]}
+        assert a.keys() == b.keys() and int(row["n"]) == len(a)
+        assert float(row["mean_difference"]) == pytest.approx(np.mean([a[k] - b[k] for k in a]))
+        assert float(row["ci_low"]) <= float(row["mean_difference"]) <= float(row["ci_high"])
+        assert float(row["p_value"]) <= float(row["p_holm"]) <= 1.0
+    assert "Holm" in (quick_out / "paired.md").read_text()
+
+
+def test_difficulty_sweep_has_its_levels_and_methods(quick_out):
+    summary = read(quick_out / "sweep.csv")
+    assert {int(r["level"]) for r in summary} == set(QUICK_LEVELS)
+    for protocol in ("familiar", "unfamiliar"):
+        methods = {r["method"] for r in summary if r["protocol"] == protocol}
+        assert methods == {m for m in SWEEP_METHODS if protocol == "familiar" or m != "OracleMean"}
+    runs = read(quick_out / "sweep_runs.csv")
+    for r in summary:
+        mine = [float(x["rmse"]) for x in runs if int(x["level"]) == int(r["level"])
+                and x["protocol"] == r["protocol"] and x["method"] == r["method"]]
+        assert float(r["rmse_mean"]) == pytest.approx(np.mean(mine))
+    manifest = json.loads((quick_out / "manifest.json").read_text())
+    assert sorted(int(k) for k in manifest["difficulty_sweep"]["levels"]) == list(QUICK_LEVELS)
 
 
 def test_unfamiliar_folds_never_trained_on_their_terrain(quick_out):
