@@ -10,7 +10,8 @@ physics, so that the pipeline runs from raw sensor streams to the feature matrix
 * :mod:`.vehicle`: drive with slip, ride over the wheel tracks, power, battery;
 * :mod:`.expert`: the operator whose controls are the demonstrations;
 * :mod:`.sensors`: native-rate streams and their linear resampling to 30 Hz;
-* :mod:`.run`: one run.
+* :mod:`.run`: one run;
+* :mod:`.conditions`: camera / IMU noise, light spread, mixed-terrain share (difficulty sweeps).
 
 Lidar scenes for the positive/unlabelled traversability baseline (PU paper Sec. V):
 :mod:`.lidar_scene` (2.5-D scenes with per-material remission), :mod:`.lidar_worlds` (the
@@ -34,6 +35,7 @@ Public API::
 """
 
 from .camera import Frame
+from .conditions import SensingConditions
 from .lidar import Lidar
 from .lidar_robot import ROBOT1, ROBOT2, RobotSpec
 from .lidar_track import LidarTrack, record_track
@@ -59,6 +61,7 @@ __all__ = [
     "RoverGeometry",
     "RoverWorld",
     "Run",
+    "SensingConditions",
     "TERRAINS",
     "TerrainParams",
     "mix",
