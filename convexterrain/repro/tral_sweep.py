@@ -187,7 +187,8 @@ def sweep_figure(out: Path) -> Path | None:
         ax.set_title(f"{protocol} terrains")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("mean RMSE of ground velocity per test run (m/s)")
-    axes[0][1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    handles, names = axes[0][0].get_legend_handles_labels()  # familiar has every row (the oracle too)
+    axes[0][1].legend(handles, names, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ticks = [f"{k}\n{c.camera_noise:g}, {c.illumination_spread:g}, {c.mixed_share:g}, {c.imu_noise:g}"
              for k, c in enumerate(LEVELS)]
     for ax in axes[0]:
