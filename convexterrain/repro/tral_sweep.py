@@ -74,7 +74,7 @@ def difficulty_manifest(quick: bool) -> dict:
             "settings_module": "convexterrain/repro/tral_difficulty.py"}
 
 
-def sweep_tasks(quick: bool, cfg: TRALConfig, n_folds: int, seed: int) -> list[tuple[int, Split]]:
+def sweep_tasks(quick: bool, n_folds: int, seed: int) -> list[tuple[int, Split]]:
     """(level, split) of every fold of the sweep (``--quick``: its two levels, two folds each)."""
     out = []
     for level in (QUICK_LEVELS if quick else range(len(LEVELS))):
@@ -98,7 +98,7 @@ def run_sweep_fold(level: int, split: Split, quick: bool, cfg: TRALConfig, seed:
 def run_sweep(out: Path, quick: bool, cfg: TRALConfig, n_folds: int, seed: int, jobs: int = 1,
               quiet: bool = False) -> None:
     """Every fold of every level; ``sweep_runs.csv`` / ``sweep_fits.csv`` are rewritten after each fold."""
-    tasks = sweep_tasks(quick, cfg, n_folds, seed)
+    tasks = sweep_tasks(quick, n_folds, seed)
     done: dict[int, FoldResult] = {}
 
     def save() -> None:
