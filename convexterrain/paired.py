@@ -8,8 +8,8 @@ everything is computed on the paired differences ``d_i = a_i − b_i``:
   ``n_boot`` times (seeded), the interval is the (α/2, 1 − α/2) quantiles of the resampled
   means. It treats the runs as exchangeable units;
 * the two-sided Wilcoxon signed-rank p-value of "the differences are symmetric about 0"
-  (``scipy.stats.wilcoxon``, zero differences dropped as in Wilcoxon's original test, exact
-  distribution for small n without ties, normal approximation otherwise). When every
+  (``scipy.stats.wilcoxon``, zero differences dropped as in Wilcoxon's original test, scipy's
+  default choice between the exact null distribution and its normal approximation). When every
   difference is zero there is no evidence of any difference: p = 1 by definition (scipy
   cannot rank an empty sample);
 * :func:`holm` adjusts a family of p-values for the number of comparisons (Holm's
