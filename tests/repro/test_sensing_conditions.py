@@ -1,6 +1,7 @@
 """Simulator parameters of the difficulty sweep: defaults change nothing, each knob its own physics."""
 
 import hashlib
+import platform
 
 import cv2
 import numpy as np
@@ -18,8 +19,9 @@ from convexterrain.sim.terrain import MixedTerrain
 TINY = {"runs_per_terrain": 1, "width": 64, "height": 64, "n_instances": 4, "progress": False,
         "terrains": ["concrete", "rock"]}
 # sha256 of (X, Y, terrain, run_ids) of simulate_dataset(**TINY), computed with the simulator as it
-# was before SensingConditions existed (commit d82ff71), with these numpy / OpenCV versions.
-BEFORE = ("ca5e49d79ccbc0bf0de1e564920455f402a439db8b8bd264de6cbc4b1279797a", "2.", "4.")
+# was before SensingConditions existed (commit d82ff71), with these exact numpy / OpenCV versions
+# on x86_64 (floating point of other builds may differ in the last bit).
+BEFORE = ("ca5e49d79ccbc0bf0de1e564920455f402a439db8b8bd264de6cbc4b1279797a", "2.4.6", "4.14.0")
 
 
 def _digest(ds):
@@ -41,11 +43,9 @@ def test_default_conditions_give_the_same_bytes(tiny_default):
 
 
 def test_default_dataset_is_bit_identical_to_before_the_parameters(tiny_default):
-    digest, np_major, cv_major = BEFORE
-    if not (np.__version__.startswith(np_major) and cv2.__version__.startswith(cv_major)):
-        pytest.skip("reference digest recorded with other numpy / OpenCV versions")
-    if _digest(tiny_default) != digest:
-        pytest.skip("platform-dependent floating point: digest recorded on another machine")  # pragma: no cover
+    digest, np_version, cv_version = BEFORE
+    if (np.__version__, cv2.__version__, platform.machine()) != (np_version, cv_version, "x86_64"):
+        pytest.skip("reference digest recorded with other numpy / OpenCV versions or another architecture")
     assert _digest(tiny_default) == digest
 
 
