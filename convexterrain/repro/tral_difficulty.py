@@ -40,10 +40,10 @@ default simulator at this size (its numbers are the sweep's own reference).
 Methods per level (:data:`METHODS`): the baselines, TRAL at the paper's λ and the reference
 regressors except the group lasso and gradient boosting; the three λ variants and these two
 (the costliest fits) are left out to keep the sweep affordable on a shared machine.
-Gradient boosting was in the list first and was removed after the first two folds of
-level 0 showed it took about 60 % of each fold's time (≈ 5 min per fold on the loaded
-machine); only timings were looked at, no scores, and its rows of those two folds are
-discarded. Folds as in
+Gradient boosting was in the list first and was removed after the first folds of level 0
+(three had completed) showed it took about 60 % of each fold's time (≈ 5 min per fold on
+the loaded machine); only timings were looked at, no scores, and its rows of those folds
+are discarded. Folds as in
 Tables I and II (3 familiar, 5 unfamiliar). In the unfamiliar protocol, training runs whose
 patches are of the held-out terrain are dropped (else that terrain would be seen in training).
 
