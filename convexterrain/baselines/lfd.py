@@ -45,7 +45,7 @@ class LfD:
     reg_covar : float, default 1e-4
         Ridge on the covariance diagonals (numerical guard of EM).
     random_state : int, default 0
-        Seed of the mixture's initialisation.
+        Seed of the mixture's initialisation and of the PCA's randomised SVD.
 
     Attributes
     ----------
@@ -85,7 +85,9 @@ class LfD:
         n, d = X.shape
         if self.n_components > n:
             raise DataError(f"n_components = {self.n_components} exceeds the {n} training samples")
-        self.pca_ = PCA(n_components=min(self.n_pca, n, d)).fit(X)
+        # Seeded: scikit-learn picks a randomised SVD for large X, which without a seed draws from numpy's
+        # global state, so two fits of the same data could differ (seen in the TRAL reproduction).
+        self.pca_ = PCA(n_components=min(self.n_pca, n, d), random_state=self.random_state).fit(X)
         S = self.pca_.transform(X)
         self.mixture_ = GaussianMixture(self.n_components, covariance_type="full", reg_covar=self.reg_covar,
                                         random_state=self.random_state).fit(np.hstack([S, Y]))
