@@ -23,6 +23,7 @@ import platform
 import statistics
 import time
 import tracemalloc
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 
 from ._io import atomic_write
 from .data.synthetic import make_tral_instance
-from .estimators import TRAL
+from .estimators import TRAL, ExistenceWarning
 from .solvers import fast, representation_learning, solve
 from .tral import TRALProblem
 from .tral.chunked import SufficientStatistics
@@ -117,8 +118,9 @@ def _peer_available(name: str) -> bool:
     return True
 
 
-def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True) -> list[Row]:
-    ds = make_tral_instance(n=n, modality_sizes=EQ3_SIZES, n_classes=5, n_controls=2, n_informative=6, seed=0)
+def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True, shrink: int = 1) -> list[Row]:
+    """Eq. (3) on the issue's 12 modalities, each ``shrink`` times narrower (1: d = 528)."""
+    ds = make_tral_instance(n=n, modality_sizes=tuple(s // shrink for s in EQ3_SIZES), n_classes=5, n_controls=2, n_informative=6, seed=0)
     X, Z, sizes = ds.X, ds.Z, ds.modality_sizes
     lam1 = 0.05 * lambda_max(X, Z, sizes)
 
@@ -152,7 +154,7 @@ def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True) -> list[Row]
         t, V, peak = _measure(fn, repeats if name not in ("mm", "clarabel (raw X)") else 1)
         entries.append((name, t, _eq3_objective(V, X, Z, sizes, lam1), peak, note))
     ref = "celer" if peers and _peer_available("celer") else "floor: G = XᵀX + Cholesky"
-    return _finish(f"Eq. (3), n = {n}, d = 528, c = 5, λ1 = 5 % of λ_max", entries, ref)
+    return _finish(f"Eq. (3), n = {n}, d = {X.shape[1]}, c = 5, λ1 = 5 % of λ_max", entries, ref)
 
 
 def _clarabel_raw(X, Z, sizes, lam1):
@@ -220,28 +222,42 @@ def bench_scaling(ns: list[int], width: int, chunk_rows: int) -> list[Row]:
 
 
 def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
+    """A warm-started λ path against cold fits at the same λ.
+
+    The grid runs λ1 = λ2 from λ_max/20 to λ_max/200. Above about λ_max/10 the instances of
+    this bench have F ≥ L_inf at every point the solvers reach (the existence certificate
+    of docs/mathematics.md §10 fails): F then keeps decreasing as ‖U‖ grows, no partial
+    optimum is approached and no solver can certify one, so such λ say nothing about speed.
+    Eq. (4) is not convex, so a warm and a cold fit may stop at different partial optima:
+    both objectives are reported, each certified by its own gaps.
+    """
     X, Y, Z, sizes = _tral_instance(n, width)
     lmax = lambda_max(X, Z, sizes)
-    grid = [(f * lmax, f * lmax) for f in np.geomspace(1.0, 0.1, n_lams)]
-    opts = {"solver": "fast", "tol": 1e-6, "fit_intercept": False, "max_iter": 200, "time_limit": time_limit}
+    grid = [(f * lmax, f * lmax) for f in np.geomspace(0.05, 0.005, n_lams)]
+    opts = {"solver": "fast", "tol": 1e-6, "max_iter": 500, "time_limit": time_limit}
+    terrain = Z.argmax(1)
 
     def path():
-        return TRAL(**opts).path(X, Y, Z.argmax(1), sizes, grid)
+        return TRAL(**opts).path(X, Y, terrain, sizes, grid)
 
     def cold():
-        return [TRAL(lam1=a, lam2=b, **opts).fit(X, Y, Z.argmax(1), sizes) for a, b in grid]
+        return [TRAL(lam1=a, lam2=b, **opts).fit(X, Y, terrain, sizes).result_ for a, b in grid]
 
-    t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, Z.argmax(1), sizes), 1)
-    t_path, res_path, peak_p = _measure(path, 1)
-    t_cold, res_cold, peak_c = _measure(cold, 1)
-    worst = max(abs(a.objective - b.objective_) / max(1.0, abs(b.objective_)) for a, b in zip(res_path, res_cold))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExistenceWarning)  # counted in the note instead
+        t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, terrain, sizes), 1)
+        t_path, res_path, peak_p = _measure(path, 1)
+        t_cold, res_cold, peak_c = _measure(cold, 1)
+    rel = [(a.objective - b.objective) / max(1.0, abs(b.objective)) for a, b in zip(res_path, res_cold)]
     entries = [
         ("one cold fit (smallest λ)", t_one, float("nan"), 0.0, ""),
         (f"path of {n_lams}, warm starts", t_path, float("nan"), peak_p,
-         f"all certified: {all(r.converged for r in res_path)}; largest |F_path − F_cold|/F = {worst:.1e}"),
-        (f"{n_lams} cold fits", t_cold, float("nan"), peak_c, ""),
+         f"certified {sum(r.converged for r in res_path)}/{n_lams}; (F_path − F_cold)/F from {min(rel):.1e} to "
+         f"{max(rel):.1e} (lower is better for the path); F_path at the last λ {res_path[-1].objective:.10g}"),
+        (f"{n_lams} cold fits", t_cold, float("nan"), peak_c,
+         f"certified {sum(r.converged for r in res_cold)}/{n_lams}; F_cold at the last λ {res_cold[-1].objective:.10g}"),
     ]
-    return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max to λ_max/10", entries,
+    return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max/20 to λ_max/200", entries,
                    "one cold fit (smallest λ)")
 
 
@@ -285,10 +301,11 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
     plan: list[tuple[str, Callable[[], list[Row]]]]
     if quick:
         plan = [
-            ("Eq. (3)", lambda: bench_eq3(600, reps, slow=False, peers=False)),
+            # Seconds, not minutes: the test suite runs this (tests/test_bench.py).
+            ("Eq. (3)", lambda: bench_eq3(400, reps, slow=False, peers=False, shrink=4)),
             ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
             ("scaling", lambda: bench_scaling([500, 2000], 3, 500)),
-            ("path", lambda: bench_path(300, 3, 4, time_limit=5.0)),
+            ("path", lambda: bench_path(300, 3, 3, time_limit=5.0)),
             ("predict", lambda: bench_predict(3, 20_000, reps)),
         ]
     else:

@@ -22,6 +22,7 @@ verification suite's ``certify_*`` functions check them independently in the tes
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
@@ -32,11 +33,13 @@ from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .fast_gap import Gap, u_step_gap, v_step_gap
 from .fast_ustep import solve_u_step
-from .fast_vstep import StepResult, VStepState, solve_v_step
+from .fast_vstep import StepResult, VStepState, _anderson, solve_v_step
 from .init import resolve_start
 from .result import SolverResult, check_options
 
 DEFAULT_TOL = 1e-6
+# Outer iterates combined by each Anderson extrapolation (every K alternations).
+OUTER_ANDERSON_K = 3
 
 
 def representation_step(
@@ -71,6 +74,24 @@ def u_step(
     return solve_u_step(UStepDatafit.from_data(data, V), V, sizes, lam2, U0, rtol=rtol, max_iter=max_iter)
 
 
+def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
+           lam1: float, lam2: float) -> Gap:
+    """The smaller of two sound V-step gaps: with the A-part of the dual built from V alone,
+    and with the Γ that the last FISTA V-step's prox left in ``state``.
+
+    Both are upper bounds on F_U(V) − min F_U, so the smaller one is. The first is loose
+    when a modality has V^jU = 0 (its Γ_j is then a least-squares guess); the prox's Γ is
+    the one FISTA stopped on, and without it the outer loop measured a gap 10× above the
+    one the V-step had just certified and never stopped (λ = λ_max/20, n = 300, d = 30).
+    """
+    gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
+    if lam2 > 0 and state.Gam is not None and state.Gam.shape == (V.shape[0], U.shape[1]):
+        gap_s = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2, Gam=state.Gam)
+        if gap_s.gap < gap.gap:
+            return gap_s
+    return gap
+
+
 def solve(
     problem: TRALProblem,
     *,
@@ -83,6 +104,7 @@ def solve(
     keep_iterates: bool = False,
     callback: Callable | None = None,
     state: VStepState | None = None,
+    anderson: bool = True,
 ) -> SolverResult:
     """Alternate certified V- and U-steps until (V, U) is a certified partial optimum.
 
@@ -94,6 +116,7 @@ def solve(
     max_iter : outer alternations.  time_limit : seconds.
     inner_max_iter : iteration limit of each block step.
     state : factorisations of G from an earlier fit on the same data (λ paths reuse it).
+    anderson : extrapolate the outer alternation (default True; False gives plain alternation).
 
     Returns
     -------
@@ -115,12 +138,14 @@ def solve(
     status, converged = "max_iter", False
     vgap = ugap = Gap(float("inf"), history[0])
     n_inner = {"v": 0, "u": 0}
+    outer: deque[np.ndarray] = deque(maxlen=OUTER_ANDERSON_K + 1)
+    n_accepted = 0
     for t in range(1, int(max_iter) + 1):
         t0 = time.perf_counter()
         F = history[-1]
         rtol_abs = tol * max(1.0, abs(F))
         df_v = VStepDatafit.from_data(data, U)
-        vgap = v_step_gap(df_v, state.factor, V, U, sizes, lam1, lam2)
+        vgap = _v_gap(df_v, state, V, U, sizes, lam1, lam2)
         if vgap.gap > rtol_abs:
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
@@ -143,14 +168,30 @@ def solve(
                 break
             U, ugap, n_inner["u"] = res_u.x, res_u.gap, n_inner["u"] + res_u.n_iter
         f = problem.objective(V, U)
+        # Anderson extrapolation of the outer alternation (module docstring), kept only when
+        # it lowers F; the next iteration measures both gaps at the extrapolated point.
+        outer.append(np.concatenate([V.ravel(), U.ravel()]))
+        extrapolated = False
+        if anderson and len(outer) == OUTER_ANDERSON_K + 1 and t % OUTER_ANDERSON_K == 0:
+            x_acc = _anderson(list(outer))
+            if x_acc is not None:
+                V_acc, U_acc = x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
+                f_acc = problem.objective(V_acc, U_acc)
+                if f_acc < f:
+                    V, U, f, extrapolated = V_acc, U_acc, f_acc, True
+                    outer.clear()
+                    outer.append(x_acc)
+                    n_accepted += 1
         times.append(time.perf_counter() - t0)
         history.append(f)
         if keep_iterates:
             iterates.append((V.copy(), U.copy()))
         if callback is not None:
             callback(t, V, U, f)
+        if extrapolated:
+            continue
         # Certified partial optimum: V optimal for this U and U optimal for this V.
-        vgap = v_step_gap(VStepDatafit.from_data(data, U), state.factor, V, U, sizes, lam1, lam2)
+        vgap = _v_gap(VStepDatafit.from_data(data, U), state, V, U, sizes, lam1, lam2)
         if vgap.gap <= tol * max(1.0, abs(f)) and ugap.gap <= tol * max(1.0, abs(f)):
             status, converged = "converged", True
             break
@@ -173,7 +214,8 @@ def solve(
         V=V, U=U, objective=F, history=history, times=times, n_iter=len(times), converged=converged,
         status=status, solver="fast",
         guards={"tol": tol, "inner_max_iter": inner_max_iter, "inner_iterations": n_inner,
-                "gram": "eigh (singular)" if state.factor.singular else "cholesky"},
+                "gram": "eigh (singular)" if state.factor.singular else "cholesky",
+                "anderson_accepted": n_accepted},
         iterates=iterates, certificate=certificate,
     )
 

@@ -20,8 +20,8 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   used, with the exact prox of the penalty: for λ1 = 0 it is closed form after rotating
   by the SVD of U (:func:`~convexterrain.tral.prox.prox_a_rotated`); for λ1, λ2 > 0 it is
   prox_{λ1R}(Y − Γ*Uᵀ) with Γ* from the dual of the prox
-  (:func:`~convexterrain.tral.prox.prox_r_plus_a`), whose Γ is also the A-part of the
-  dual point the gap is computed from. R-blocks are exactly zero through the
+  (:func:`~convexterrain.tral.prox.prox_r_plus_a`, run by :class:`.fast_prox.RPlusAProx`),
+  whose Γ is also the A-part of the dual point the gap is computed from. R-blocks are exactly zero through the
   soft-threshold, A-blocks through the rotated threshold.
 """
 
@@ -32,13 +32,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse.linalg
 
 from ..errors import SolverError
 from ..tral.datafit import VStepDatafit
 from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
-from ..tral.prox import block_minimize, prox_a_rotated, prox_r_plus_a
+from ..tral.prox import block_minimize, prox_a_rotated
 from .fast_gap import Gap, GramFactor, v_step_gap
+from .fast_prox import RPlusAProx
 
 ANDERSON_K = 5
 GAP_EVERY = 5
@@ -50,6 +52,7 @@ class VStepState:
 
     factor: GramFactor
     block_eigs: list[tuple[np.ndarray, np.ndarray]]
+    gram_lmax: float
     Gam: np.ndarray | None = None
 
     @classmethod
@@ -58,7 +61,22 @@ class VStepState:
         for g in modality_slices(sizes):
             w, Q = np.linalg.eigh(G[g, g])
             eigs.append((np.maximum(w, 0.0), Q))
-        return cls(GramFactor(G), eigs)
+        # λ_max(G) once per fit: the V-step's Lipschitz constant is 2 λ_max(G) λ_max(M) and
+        # only M changes between outer iterations (an eigvalsh of G each time was ~8 % of a fit).
+        return cls(GramFactor(G), eigs, _lambda_max(G))
+
+
+def _lambda_max(G: np.ndarray) -> float:
+    """An upper bound on λ_max(G), tight to 0.1 %: Lanczos above d = 200 (a full eigvalsh
+    costs as much as the Cholesky there), its 1e-6 estimate raised by 0.1 % because
+    Lanczos converges from below and FISTA needs L ≥ the true Lipschitz constant."""
+    if G.shape[0] > 200:
+        try:
+            return 1.001 * max(float(scipy.sparse.linalg.eigsh(G, k=1, which="LA", return_eigenvectors=False,
+                                                                tol=1e-6)[0]), 0.0)
+        except scipy.sparse.linalg.ArpackError:
+            pass
+    return max(float(np.linalg.eigvalsh(G)[-1]), 0.0) if G.size else 0.0
 
 
 @dataclass
@@ -264,7 +282,7 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
 
 def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
     G, M, B = df.G, df.M, df.B
-    L = df.lipschitz
+    L = 2.0 * state.gram_lmax * float(np.linalg.eigvalsh(M)[-1])
     if L <= 0:
         L = 1.0
     P, s, _ = np.linalg.svd(U, full_matrices=True)
@@ -272,6 +290,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
     s_pad[: s.size] = s
     slices = modality_slices(sizes)
     Gam = state.Gam
+    prox_ra = RPlusAProx(U, sizes)
 
     def prox(Z: np.ndarray) -> np.ndarray:
         nonlocal Gam
@@ -281,7 +300,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             for g in slices:
                 Xt[g] = prox_a_rotated(Zt[g], s_pad, lam2 / L)
             return Xt @ P.T
-        X, Gam_p = prox_r_plus_a(Z, U, sizes, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
+        X, Gam_p = prox_ra(Z, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
         Gam = L * Gam_p
         return X
 
