@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import DataError, SolverError
 from ..tral.datafit import UStepDatafit, VStepDatafit
+from ..tral.norms import ANorm, RNorm
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .fast_gap import Gap, u_step_gap, v_step_gap
@@ -75,7 +76,7 @@ def u_step(
 
 
 def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
-           lam1: float, lam2: float) -> Gap:
+           lam1: float, lam2: float, tol: float = 0.0) -> Gap:
     """The smaller of two sound V-step gaps: with the A-part of the dual built from V alone,
     and with the Γ that the last FISTA V-step's prox left in ``state``.
 
@@ -84,12 +85,27 @@ def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, si
     the one FISTA stopped on, and without it the outer loop measured a gap 10× above the
     one the V-step had just certified and never stopped (λ = λ_max/20, n = 300, d = 30).
     """
-    gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
+    gap_s = None
     if lam2 > 0 and state.Gam is not None and state.Gam.shape == (V.shape[0], U.shape[1]):
         gap_s = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2, Gam=state.Gam)
-        if gap_s.gap < gap.gap:
-            return gap_s
-    return gap
+        if gap_s.relative <= tol:
+            return gap_s  # already certified: the second gap (a Cholesky solve) is not needed
+    gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
+    return gap_s if gap_s is not None and gap_s.gap < gap.gap else gap
+
+
+def _start(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 1 steps 1–2 (as :func:`.init.least_squares_init`) from the normal equations.
+
+    V(1) = G⁺XᵀZ with the factor of G the fit holds anyway (XᵀZ lies in the range of G, so
+    this is the minimum-norm least-squares solution), then U(1) = H⁺VᵀXᵀY, H = VᵀGV (c × c).
+    The SVD-based ``lstsq`` on the data took 3.3 s of a 13 s fit at n = 4000, d = 1000 raw.
+    """
+    data = problem.data
+    V = state.factor.solve(data.xtz)
+    H = V.T @ (data.gram @ V)
+    U = np.linalg.lstsq(H, V.T @ data.xty, rcond=1e-10)[0]
+    return V, U
 
 
 def solve(
@@ -129,9 +145,17 @@ def solve(
     if tol <= 0:
         raise DataError(f"tol must be > 0 for the fast solver (it stops on a relative duality gap), got {tol!r}")
     data, sizes, lam1, lam2 = problem.data, problem.modality_sizes, problem.lam1, problem.lam2
-    V, U = resolve_start(problem, V0, U0)
     state = VStepState.build(data.gram, sizes) if state is None else state
-    history = [problem.objective(V, U)]
+    V, U = _start(problem, state) if V0 is None and U0 is None else resolve_start(problem, V0, U0)
+
+    def objective(V: np.ndarray, U: np.ndarray) -> float:
+        # Eq. (4) from the sufficient statistics: one product with G (d × d) instead of one
+        # with the n × d data (25 such calls were 10 % of a fit at n = 4000, d = 1000). The
+        # last entry of the history is recomputed by problem.objective (objective.py).
+        p = lam1 * RNorm(sizes).value(V) + (lam2 * ANorm(sizes).value(V, U) if lam2 > 0 else 0.0)
+        return VStepDatafit.from_data(data, U).value(V) + p
+
+    history = [objective(V, U)]
     times: list[float] = []
     iterates: list[tuple[np.ndarray, np.ndarray]] = []
     start = time.perf_counter()
@@ -145,7 +169,7 @@ def solve(
         F = history[-1]
         rtol_abs = tol * max(1.0, abs(F))
         df_v = VStepDatafit.from_data(data, U)
-        vgap = _v_gap(df_v, state, V, U, sizes, lam1, lam2)
+        vgap = _v_gap(df_v, state, V, U, sizes, lam1, lam2, tol)
         if vgap.gap > rtol_abs:
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
@@ -167,7 +191,7 @@ def solve(
                 status = f"inner_max_iter: {exc}"
                 break
             U, ugap, n_inner["u"] = res_u.x, res_u.gap, n_inner["u"] + res_u.n_iter
-        f = problem.objective(V, U)
+        f = objective(V, U)
         # Anderson extrapolation of the outer alternation (module docstring), kept only when
         # it lowers F; the next iteration measures both gaps at the extrapolated point.
         outer.append(np.concatenate([V.ravel(), U.ravel()]))
@@ -176,7 +200,7 @@ def solve(
             x_acc = _anderson(list(outer))
             if x_acc is not None:
                 V_acc, U_acc = x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
-                f_acc = problem.objective(V_acc, U_acc)
+                f_acc = objective(V_acc, U_acc)
                 if f_acc < f:
                     V, U, f, extrapolated = V_acc, U_acc, f_acc, True
                     outer.clear()
@@ -191,7 +215,7 @@ def solve(
         if extrapolated:
             continue
         # Certified partial optimum: V optimal for this U and U optimal for this V.
-        vgap = _v_gap(VStepDatafit.from_data(data, U), state, V, U, sizes, lam1, lam2)
+        vgap = _v_gap(VStepDatafit.from_data(data, U), state, V, U, sizes, lam1, lam2, tol)
         if vgap.gap <= tol * max(1.0, abs(f)) and ugap.gap <= tol * max(1.0, abs(f)):
             status, converged = "converged", True
             break
@@ -201,6 +225,7 @@ def solve(
     if not converged and status.startswith("inner_max_iter"):
         history.append(problem.objective(V, U))
         times.append(0.0)
+    history[-1] = problem.objective(V, U)
     F = history[-1]
     certificate = {
         "kind": "partial optimum (both block steps)",

@@ -40,6 +40,7 @@ from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.prox import block_minimize, prox_a_rotated
 from .fast_gap import Gap, GramFactor, v_step_gap
+from .fast_newton import newton_polish
 from .fast_prox import RPlusAProx
 
 ANDERSON_K = 5
@@ -311,6 +312,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
     F = value(X, GX)
     X_prev, GX_prev, t = X, GX, 1.0
     gap = Gap(float("inf"), F)
+    last_support, tried = None, False
     for it in range(1, max_iter + 1):
         mom = (t - 1.0) / (0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t)))
         Y = X + mom * (X - X_prev)
@@ -332,6 +334,21 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             gap = v_step_gap(df, state.factor, X, U, sizes, lam1, lam2, Gam=Gam, GV=GX)
             if gap.relative <= rtol:
                 break
+            # Once the zero pattern has stopped changing, Newton on it (fast_newton says why);
+            # kept only when its gap is smaller, tried once per pattern.
+            support = X != 0
+            if last_support is not None and np.array_equal(support, last_support) and not tried:
+                tried = True
+                polished = newton_polish(df, state.factor, X, U, sizes, lam1, lam2, rtol)
+                if polished is not None and polished[1].gap < gap.gap:
+                    X, gap = polished
+                    GX = G @ X
+                    X_prev, GX_prev, F, t = X, GX, value(X, GX), 1.0
+                    if gap.relative <= rtol:
+                        break
+            elif last_support is None or not np.array_equal(support, last_support):
+                tried = False
+            last_support = support
         if time_limit is not None and time.perf_counter() - t0 >= time_limit:
             break
     state.Gam = Gam
