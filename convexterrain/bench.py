@@ -120,7 +120,8 @@ def _peer_available(name: str) -> bool:
 
 def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True, shrink: int = 1) -> list[Row]:
     """Eq. (3) on the issue's 12 modalities, each ``shrink`` times narrower (1: d = 528)."""
-    ds = make_tral_instance(n=n, modality_sizes=tuple(s // shrink for s in EQ3_SIZES), n_classes=5, n_controls=2, n_informative=6, seed=0)
+    ds = make_tral_instance(n=n, modality_sizes=tuple(s // shrink for s in EQ3_SIZES), n_classes=5, n_controls=2,
+                            n_informative=6, seed=0)
     X, Z, sizes = ds.X, ds.Z, ds.modality_sizes
     lam1 = 0.05 * lambda_max(X, Z, sizes)
 
@@ -194,7 +195,7 @@ def bench_tral(n: int, width: int, repeats: int, slow: bool) -> list[Row]:
                 f"zero modalities {int(np.sum(p.a_norm.block_norms(res.V, res.U) == 0))}/{len(sizes)}")
         entries.append(("fast", t, p.objective(res.V, res.U), peak, note))
         if slow:
-            t, res_mm, peak = _measure(lambda p=p: solve(p, "mm", tol=1e-10, max_iter=2000, time_limit=300), 1)
+            t, res_mm, peak = _measure(lambda p=p: solve(p, "mm", tol=1e-10, max_iter=2000, time_limit=120), 1)
             entries.append(("mm", t, res_mm.objective, peak, f"{res_mm.status} after {res_mm.n_iter} iterations "
                             "(relative change 1e-10; no certificate)"))
         rows += _finish(f"full TRAL, {label}, n = {n}, d = {10 * width}", entries, "floor: G = XᵀX + Cholesky")
@@ -255,7 +256,8 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
          f"certified {sum(r.converged for r in res_path)}/{n_lams}; (F_path − F_cold)/F from {min(rel):.1e} to "
          f"{max(rel):.1e} (lower is better for the path); F_path at the last λ {res_path[-1].objective:.10g}"),
         (f"{n_lams} cold fits", t_cold, float("nan"), peak_c,
-         f"certified {sum(r.converged for r in res_cold)}/{n_lams}; F_cold at the last λ {res_cold[-1].objective:.10g}"),
+         f"certified {sum(r.converged for r in res_cold)}/{n_lams}; "
+         f"F_cold at the last λ {res_cold[-1].objective:.10g}"),
     ]
     return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max/20 to λ_max/200", entries,
                    "one cold fit (smallest λ)")

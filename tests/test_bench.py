@@ -1,22 +1,29 @@
-"""``convexterrain bench`` on tiny sizes: rows check agreement and the files are written."""
+"""``convexterrain bench --quick`` end to end (the acceptance run of issue 9), and the row logic."""
 
 import json
 
 import numpy as np
 
 from convexterrain import bench
-from convexterrain.cli import build_parser
+from convexterrain.cli import build_parser, main
 
 
-def test_bench_rows_and_files(tmp_path):
-    rows = bench.bench_tral(120, 2, 1, slow=False) + bench.bench_predict(2, 1000, 1)
-    fast_rows = [r for r in rows if r.method == "fast"]
-    assert len(fast_rows) == 2 and all(r.agrees for r in fast_rows)
-    assert all(np.isfinite(r.seconds) and r.seconds > 0 for r in rows)
-    csv_path, md_path = bench.write(rows, tmp_path, quick=True)
-    text = md_path.read_text()
-    assert "full TRAL" in text and "Machine:" in text and "| fast |" in text
-    assert csv_path.read_text().count("\n") == len(rows) + 1
+def test_bench_quick_runs_and_writes_its_files(tmp_path, capsys):
+    # The whole --quick plan through the CLI: exit code 0 means no fast row disagreed.
+    assert main(["bench", "--quick", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    text = (tmp_path / "BENCHMARKS.md").read_text()
+    for section in ("### Eq. (3)", "### full TRAL, paper λ", "### full TRAL, λ zeroing", "### fit time versus n",
+                    "### λ path", "### prediction"):
+        assert section in text, section
+    # The optional peers are not run by --quick, and the table says so.
+    assert "| skglm | — |" in text and "| celer | — |" in text and "skipped by --quick" in text
+    rows = (tmp_path / "bench.csv").read_text().splitlines()
+    header, body = rows[0].split(","), [r for r in rows[1:] if r]
+    assert header[:3] == ["section", "method", "seconds"] and len(body) >= 15
+    fast = [r for r in body if ",fast," in r]
+    assert len(fast) == 3 and all(",True," in r for r in fast)  # fast reached the row's best F
+    assert "converged" in text and "certified" in text
     manifest = json.loads((tmp_path / "bench_manifest.json").read_text())
     assert manifest["quick"] is True and "numpy" in manifest["versions"]
 
@@ -24,6 +31,14 @@ def test_bench_rows_and_files(tmp_path):
 def test_bench_agreement_flags_a_wrong_answer():
     rows = bench._finish("s", [("ref", 1.0, 10.0, 0.0, ""), ("wrong", 0.5, 10.1, 0.0, "")], "ref")
     assert [r.agrees for r in rows] == [True, False] and rows[1].ratio == 0.5
+
+
+def test_bench_markdown_marks_skipped_and_disagreeing_rows():
+    rows = bench._finish("s", [("ref", 1.0, 10.0, 0.0, ""), ("wrong", 0.5, 10.1, 0.0, ""),
+                               ("peer", float("nan"), float("nan"), 0.0, "not installed")], "ref")
+    md = bench.to_markdown(rows, "# h")
+    assert "| wrong | 0.5 | 0.5× | ref | 10.1 | **no** |" in md and "| peer | — | — |" in md
+    assert np.isnan(rows[2].ratio)
 
 
 def test_bench_subcommand_is_registered():

@@ -5,18 +5,44 @@ convex block steps, as ``mm`` and ``alternating`` do, but solves each one with a
 first-order method that produces exact zeros and stops on a duality gap:
 
 * V-step (and Eq. 3): exact block coordinate descent with Anderson extrapolation when
-  λ2 = 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A when λ2 > 0
-  (:mod:`.fast_vstep`, which says why);
+  λ2 = 0; when λ2 > 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A
+  until the zero pattern settles, then Newton's method on that pattern
+  (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why);
 * U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`).
+
+Why these choices, from profiles of the full fit (cProfile, one BLAS thread; n = 2000,
+d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
+
+1. The plain alternation crept: 127 outer iterations at n = 2000, d = 300, each V-step
+   solved afresh. A safeguarded Anderson extrapolation of the outer sequence (V_t, U_t)
+   every ``OUTER_ANDERSON_K`` alternations, kept only when it lowers F (the
+   extrapolation skglm applies to its inner BCD, applied here to the alternation; zero
+   blocks shared by the combined iterates stay exactly zero), cut that to 22.
+2. Inside the V-step, FISTA needed ~125 iterations per step at d = 1000 because G is
+   badly conditioned; Newton on the settled zero pattern (each Newton system by CG
+   preconditioned with the factor of G held for the gaps) cut the FISTA iterations of a
+   whole fit from 3400 to 190.
+3. What remained was set-up repeated per call: the prox's block indices and ‖U‖₂ (now
+   :class:`.fast_prox.RPlusAProx`), an eigvalsh of G per V-step (λ_max(G) is now
+   computed once), the SVD-based start on the n × d data (:func:`_start` uses the
+   normal equations), and F evaluated on the n × d data (now from the statistics).
+
+Rejected: ADMM or Douglas–Rachford for the V-step in the eigenbasis of G (every prox
+closed form, but the rate depends on the penalty parameter against the spread of G's
+spectrum, and each iteration costs two d × d rotations); working sets and screening
+(at the paper's λ nothing is zero, so they would not shorten anything there).
 
 Everything works on G = XᵀX, XᵀZ, XᵀY, ‖Z‖², ‖Y‖² (:mod:`convexterrain.tral.datafit`):
 after one pass over the data (or the chunked accumulation of
 :mod:`convexterrain.tral.chunked`) nothing costs more with n. G is factorised once per fit.
 
 Stopping. The outer loop ends when (V, U) is a certified partial optimum: the V-step gap
-at (V, U) and the U-step gap at U are both ≤ ``tol · max(1, |F|)``. Each inner step is
-solved to that tolerance too. The result's ``certificate`` holds both gaps; the
-verification suite's ``certify_*`` functions check them independently in the tests.
+at (V, U) and the U-step gap at U are both ≤ ``tol · max(1, |F|)``. Far from it each
+block step is solved only to a tenth of the gap just measured (inexact alternation).
+The result's ``certificate`` holds both gaps; the verification suite's ``certify_*``
+functions check them independently in the tests. A certified partial optimum is what a
+descent method on a biconvex F can promise: two runs (say with and without the
+extrapolation, or warm and cold along a λ path) may certify different ones.
 """
 
 from __future__ import annotations

@@ -158,16 +158,24 @@ def test_fast_gap_bounds_the_true_suboptimality(rng):
             assert cert.bound >= p.objective(V, U) - f_star - 1e-9 * max(1.0, f_star)
 
 
-# Only this λ: at (20, 20), (20, 0), (0, 20) on this instance the three alternations stop at
-# partial optima that differ by 1e-8 to 1e-6 relative, or Clarabel reports
-# "optimal_inaccurate" (measured; see the closing note of issue 9).
+# What is compared, and why only this λ. Eq. (4) is not convex (docs/mathematics.md §3):
+# different descent paths may stop at different partial optima, so agreement at 1e-8 is
+# only meaningful between solvers that take the same steps from the same start. Here
+# that is fast with plain alternation (anderson=False: each block minimised exactly, as
+# `alternating` does) against `alternating`, both from Algorithm 1's least-squares start;
+# mm's smoothed steps follow nearly the same path. At (20, 20), (20, 0), (0, 20) on this
+# instance the alternations stop at partial optima that differ by 1e-8 to 1e-6 relative,
+# or Clarabel reports "optimal_inaccurate" (measured; see the closing note of issue 9).
+# The default (Anderson-extrapolated) fast is checked for what it promises instead: a
+# certified partial optimum, no worse than the plain alternation's beyond the tolerance.
 @pytest.mark.parametrize("lams", [(0.5, 0.5)])
 def test_full_problem_agrees_with_alternating_and_mm(lams):
     ds = make_tral_instance(n=80, modality_sizes=(3, 4, 2, 5), n_classes=3, n_controls=2, seed=5)
     p = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, *lams)
-    res = solve(p, "fast", tol=1e-10, max_iter=3000)
+    res = solve(p, "fast", tol=1e-10, max_iter=3000, anderson=False)
     assert res.converged and res.certificate["relative_v_step_gap"] <= 1e-10
-    # The exact alternating solver follows the same block-exact path from the same start.
+    acc = solve(p, "fast", tol=1e-10, max_iter=3000)
+    assert acc.converged and acc.objective <= res.objective + 1e-8 * res.objective
     alt = solve(p, "alternating", tol=1e-13, max_iter=3000, solver_options=TIGHT)
     mm = solve(p, "mm", tol=1e-14, max_iter=20_000, eps=1e-12)
     _close(res.objective, alt.objective)
