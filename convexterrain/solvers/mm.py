@@ -51,8 +51,10 @@ from .screening import joint_is_zero, zero_result
 
 # Above this many unknowns (d·c) the V-step uses preconditioned conjugate gradients instead
 # of a dense dc × dc Cholesky: at d = 500, c = 5 the dense factorisation is ~5 Gflop per
-# iteration, the c preconditioner factorisations below ~0.2 Gflop.
-DENSE_MAX_UNKNOWNS = 1500
+# iteration, the c preconditioner factorisations below ~0.2 Gflop. Measured by
+# benchmarks/bench_mm_switch.py: dense is faster at 500 unknowns near exact zeros, PCG 4x
+# faster at 1500 and 7-17x at 4000, so the switch is at 1000.
+DENSE_MAX_UNKNOWNS = 1000
 PCG_RTOL = 1e-11
 PCG_MAX_ITER = 500
 
