@@ -36,7 +36,8 @@ def main() -> None:
         p = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, lam, lam)
         near = solve(p, "mm", max_iter=60, tol=0, linear_solver="pcg")
         for label, (V, U) in (("least-squares start", least_squares_init(p)), ("near zeros", (near.V, near.U))):
-            t = {ls: median_time(lambda ls=ls, p=p, V=V, U=U: mm_v_update(p, V, U, 1e-8, ls), 3) for ls in ("dense", "pcg")}
+            t = {ls: median_time(lambda ls=ls, p=p, V=V, U=U: mm_v_update(p, V, U, 1e-8, ls), 3)
+                 for ls in ("dense", "pcg")}
             diff = np.abs(mm_v_update(p, V, U, 1e-8, "dense") - mm_v_update(p, V, U, 1e-8, "pcg")).max()
             print(f"| {10 * width * 5} | {label} | {t['dense']:.4f} | {t['pcg']:.4f} | {t['dense'] / t['pcg']:.2f} "
                   f"| {diff:.1e} |", flush=True)
