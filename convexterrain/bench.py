@@ -141,9 +141,6 @@ def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True, shrink: int 
         ("clarabel (compressed)", lambda: representation_learning(X, Z, sizes, lam1, "clarabel"), ""),
         ("scs (compressed)", lambda: representation_learning(X, Z, sizes, lam1, "scs"), ""),
     ]
-    if slow:
-        solvers.append(("mm", lambda: representation_learning(X, Z, sizes, lam1, "mm", tol=1e-12), "tol 1e-12"))
-        solvers.append(("clarabel (raw X)", lambda: _clarabel_raw(X, Z, sizes, lam1), "cvxpy on n × d"))
     for peer in ("skglm", "celer"):
         if not peers:
             entries.append((peer, float("nan"), float("nan"), 0.0, "skipped by --quick"))
@@ -151,6 +148,9 @@ def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True, shrink: int 
             solvers.append((peer, lambda p=peer: _peer_group_lasso(p, X, Z, sizes, lam1), "tol 1e-12, per column"))
         else:
             entries.append((peer, float("nan"), float("nan"), 0.0, "not installed (pip install convexterrain[bench])"))
+    if slow:  # the slowest last
+        solvers.append(("mm", lambda: representation_learning(X, Z, sizes, lam1, "mm", tol=1e-12), "tol 1e-12"))
+        solvers.append(("clarabel (raw X)", lambda: _clarabel_raw(X, Z, sizes, lam1), "cvxpy on n × d"))
     for name, fn, note in solvers:
         t, V, peak = _measure(fn, repeats if name not in ("mm", "clarabel (raw X)") else 1)
         entries.append((name, t, _eq3_objective(V, X, Z, sizes, lam1), peak, note))
