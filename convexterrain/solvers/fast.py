@@ -25,7 +25,8 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
 3. What remained was set-up repeated per call: the prox's block indices and ‖U‖₂ (now
    :class:`.fast_prox.RPlusAProx`), an eigvalsh of G per V-step (λ_max(G) is now
    computed once), the SVD-based start on the n × d data (:func:`_start` uses the
-   normal equations), and F evaluated on the n × d data (now from the statistics).
+   normal equations), and the extrapolation's F test on the n × d data (now from the
+   statistics, :func:`_objective`).
 
 Rejected: ADMM or Douglas–Rachford for the V-step in the eigenbasis of G (every prox
 closed form, but the rate depends on the penalty parameter against the spread of G's
@@ -47,9 +48,7 @@ extrapolation, or warm and cold along a λ path) may certify different ones.
 
 from __future__ import annotations
 
-import time
 from collections import deque
-from collections.abc import Callable
 
 import numpy as np
 
@@ -58,11 +57,11 @@ from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.norms import ANorm, RNorm
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
+from .base import Solver, StepInterrupted
 from .fast_gap import Gap, u_step_gap, v_step_gap
 from .fast_ustep import solve_u_step
 from .fast_vstep import StepResult, VStepState, _anderson, solve_v_step
-from .init import resolve_start
-from .result import SolverResult, check_options
+from .result import SolverResult
 
 DEFAULT_TOL = 1e-6
 # Outer iterates combined by each Anderson extrapolation (every K alternations).
@@ -120,6 +119,14 @@ def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, si
     return gap_s if gap_s is not None and gap_s.gap < gap.gap else gap
 
 
+def _objective(problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> float:
+    """Eq. (4) from the sufficient statistics: one product with G (d × d) instead of one with
+    the n × d data, for the extrapolation's accept test (the loop's F is problem.objective)."""
+    sizes = problem.modality_sizes
+    pen = problem.lam1 * RNorm(sizes).value(V) + (problem.lam2 * ANorm(sizes).value(V, U) if problem.lam2 > 0 else 0.0)
+    return VStepDatafit.from_data(problem.data, U).value(V) + pen
+
+
 def _start(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 1 steps 1–2 (as :func:`.init.least_squares_init`) from the normal equations.
 
@@ -134,144 +141,135 @@ def _start(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndar
     return V, U
 
 
-def solve(
-    problem: TRALProblem,
-    *,
-    V0: np.ndarray | None = None,
-    U0: np.ndarray | None = None,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = 500,
-    time_limit: float | None = None,
-    inner_max_iter: int = 10_000,
-    keep_iterates: bool = False,
-    callback: Callable | None = None,
-    state: VStepState | None = None,
-    anderson: bool = True,
-) -> SolverResult:
+class Fast(Solver):
     """Alternate certified V- and U-steps until (V, U) is a certified partial optimum.
 
     Parameters
     ----------
-    problem : TRALProblem
-    V0, U0 : optional start (warm start); default Algorithm 1 steps 1–2 (least squares).
     tol : relative duality gap of both block steps at which to stop (default 1e-6).
-    max_iter : outer alternations.  time_limit : seconds.
     inner_max_iter : iteration limit of each block step.
     state : factorisations of G from an earlier fit on the same data (λ paths reuse it).
     anderson : extrapolate the outer alternation (default True; False gives plain alternation).
+    **options : the other shared options of :class:`~convexterrain.solvers.base.Solver`.
 
-    Returns
-    -------
-    SolverResult
-        ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds them. When
-        a block step hits ``inner_max_iter`` the loop stops with status
-        ``"inner_max_iter: ..."`` and the last certified point.
+    The result's ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds
+    them. When a block step hits ``inner_max_iter`` the loop stops with status
+    ``"inner_max_iter: ..."`` and the last certified point.
     """
-    check_options(tol, max_iter, time_limit)
-    if tol <= 0:
-        raise DataError(f"tol must be > 0 for the fast solver (it stops on a relative duality gap), got {tol!r}")
-    data, sizes, lam1, lam2 = problem.data, problem.modality_sizes, problem.lam1, problem.lam2
-    state = VStepState.build(data.gram, sizes) if state is None else state
-    V, U = _start(problem, state) if V0 is None and U0 is None else resolve_start(problem, V0, U0)
 
-    def objective(V: np.ndarray, U: np.ndarray) -> float:
-        # Eq. (4) from the sufficient statistics: one product with G (d × d) instead of one
-        # with the n × d data (25 such calls were 10 % of a fit at n = 4000, d = 1000). The
-        # last entry of the history is recomputed by problem.objective (objective.py).
-        p = lam1 * RNorm(sizes).value(V) + (lam2 * ANorm(sizes).value(V, U) if lam2 > 0 else 0.0)
-        return VStepDatafit.from_data(data, U).value(V) + p
+    name = "fast"
+    monotone = True
+    decrease_rtol = 1e-9
+    default_tol = DEFAULT_TOL
+    default_max_iter = 500
 
-    history = [objective(V, U)]
-    times: list[float] = []
-    iterates: list[tuple[np.ndarray, np.ndarray]] = []
-    start = time.perf_counter()
-    status, converged = "max_iter", False
-    vgap = ugap = Gap(float("inf"), history[0])
-    n_inner = {"v": 0, "u": 0}
-    outer: deque[np.ndarray] = deque(maxlen=OUTER_ANDERSON_K + 1)
-    n_accepted = 0
-    for t in range(1, int(max_iter) + 1):
-        t0 = time.perf_counter()
-        F = history[-1]
+    def __init__(self, *, inner_max_iter: int = 10_000, state: VStepState | None = None, anderson: bool = True,
+                 **options: object) -> None:
+        self.inner_max_iter, self.state, self.anderson = inner_max_iter, state, anderson
+        self._pending_state: VStepState | None = None
+        super().__init__(**options)
+
+    def solve(self, problem: TRALProblem, V0: np.ndarray | None = None, U0: np.ndarray | None = None) -> SolverResult:
+        """As :meth:`Solver.solve`; the default start comes from the normal equations (:func:`_start`)."""
+        if V0 is None and U0 is None and self.applies_to(problem) is None:
+            self._pending_state = self.state or VStepState.build(problem.data.gram, problem.modality_sizes)
+            V0, U0 = _start(problem, self._pending_state)
+        return super().solve(problem, V0, U0)
+
+    def check(self) -> None:
+        super().check()
+        if self.tol <= 0:
+            raise DataError(f"tol must be > 0 for the fast solver (it stops on a relative duality gap), "
+                            f"got {self.tol!r}")
+
+    def setup(self, problem: TRALProblem) -> None:
+        self._state = self._pending_state or self.state or VStepState.build(problem.data.gram, problem.modality_sizes)
+        self._pending_state = None
+        self._outer: deque[np.ndarray] = deque(maxlen=OUTER_ANDERSON_K + 1)
+        self._n_accepted, self._t, self._extrapolated = 0, 0, False
+        # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
+        self._vgap = self._ugap = Gap(float("inf"), float("nan"))
+        self._n_inner = {"v": 0, "u": 0}
+
+    def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
+        data, sizes, lam1, lam2, tol = problem.data, problem.modality_sizes, problem.lam1, problem.lam2, self.tol
         rtol_abs = tol * max(1.0, abs(F))
         df_v = VStepDatafit.from_data(data, U)
-        vgap = _v_gap(df_v, state, V, U, sizes, lam1, lam2, tol)
-        if vgap.gap > rtol_abs:
+        self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
+        if self._vgap.gap > rtol_abs:
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
             # measured, and to tol/2 once that is below tol.
-            inner = max(0.5 * tol, 0.1 * vgap.relative)
+            inner = max(0.5 * tol, 0.1 * self._vgap.relative)
             try:
-                res_v = solve_v_step(df_v, state, sizes, lam1, lam2, U, V, rtol=inner, max_iter=inner_max_iter)
+                res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
+                                     max_iter=self.inner_max_iter)
             except SolverError as exc:
-                status = f"inner_max_iter: {exc}"
-                break
-            V, n_inner["v"] = res_v.x, n_inner["v"] + res_v.n_iter
+                raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
+            V, self._n_inner["v"] = res_v.x, self._n_inner["v"] + res_v.n_iter
         df_u = UStepDatafit.from_data(data, V)
-        ugap = u_step_gap(df_u, V, U, sizes, lam2)
-        if ugap.gap > rtol_abs:
-            inner = max(0.5 * tol, 0.1 * ugap.relative)
+        self._ugap = u_step_gap(df_u, V, U, sizes, lam2)
+        if self._ugap.gap > rtol_abs:
+            inner = max(0.5 * tol, 0.1 * self._ugap.relative)
             try:
-                res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=inner_max_iter)
+                res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=self.inner_max_iter)
             except SolverError as exc:
-                status = f"inner_max_iter: {exc}"
-                break
-            U, ugap, n_inner["u"] = res_u.x, res_u.gap, n_inner["u"] + res_u.n_iter
-        f = objective(V, U)
-        # Anderson extrapolation of the outer alternation (module docstring), kept only when
-        # it lowers F; the next iteration measures both gaps at the extrapolated point.
-        outer.append(np.concatenate([V.ravel(), U.ravel()]))
-        extrapolated = False
-        if anderson and len(outer) == OUTER_ANDERSON_K + 1 and t % OUTER_ANDERSON_K == 0:
-            x_acc = _anderson(list(outer))
+                raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
+            U, self._ugap, self._n_inner["u"] = res_u.x, res_u.gap, self._n_inner["u"] + res_u.n_iter
+        return self._extrapolate(problem, V, U)
+
+    def _extrapolate(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Anderson extrapolation of the outer alternation (module docstring), kept only when
+        it lowers F; :meth:`stop` then measures nothing and the next step both gaps."""
+        self._t += 1
+        self._extrapolated = False
+        if not self.anderson:
+            return V, U
+        self._outer.append(np.concatenate([V.ravel(), U.ravel()]))
+        if len(self._outer) == OUTER_ANDERSON_K + 1 and self._t % OUTER_ANDERSON_K == 0:
+            x_acc = _anderson(list(self._outer))
             if x_acc is not None:
                 V_acc, U_acc = x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
-                f_acc = objective(V_acc, U_acc)
-                if f_acc < f:
-                    V, U, f, extrapolated = V_acc, U_acc, f_acc, True
-                    outer.clear()
-                    outer.append(x_acc)
-                    n_accepted += 1
-        times.append(time.perf_counter() - t0)
-        history.append(f)
-        if keep_iterates:
-            iterates.append((V.copy(), U.copy()))
-        if callback is not None:
-            callback(t, V, U, f)
-        if extrapolated:
-            continue
+                if _objective(problem, V_acc, U_acc) < _objective(problem, V, U):
+                    self._outer.clear()
+                    self._outer.append(x_acc)
+                    self._n_accepted += 1
+                    self._extrapolated = True
+                    return V_acc, U_acc
+        return V, U
+
+    def stop(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, history: list[float]) -> bool:
         # Certified partial optimum: V optimal for this U and U optimal for this V.
-        vgap = _v_gap(VStepDatafit.from_data(data, U), state, V, U, sizes, lam1, lam2, tol)
-        if vgap.gap <= tol * max(1.0, abs(f)) and ugap.gap <= tol * max(1.0, abs(f)):
-            status, converged = "converged", True
-            break
-        if time_limit is not None and time.perf_counter() - start >= time_limit:
-            status = "time_limit"
-            break
-    if not converged and status.startswith("inner_max_iter"):
-        history.append(problem.objective(V, U))
-        times.append(0.0)
-    history[-1] = problem.objective(V, U)
-    F = history[-1]
-    certificate = {
-        "kind": "partial optimum (both block steps)",
-        "v_step_gap": vgap.gap,
-        "u_step_gap": ugap.gap,
-        "relative_v_step_gap": vgap.gap / max(1.0, abs(F)),
-        "relative_u_step_gap": ugap.gap / max(1.0, abs(F)),
-        "rtol": tol,
-    }
-    return SolverResult(
-        V=V, U=U, objective=F, history=history, times=times, n_iter=len(times), converged=converged,
-        status=status, solver="fast",
-        guards={"tol": tol, "inner_max_iter": inner_max_iter, "inner_iterations": n_inner,
-                "gram": "eigh (singular)" if state.factor.singular else "cholesky",
-                "anderson_accepted": n_accepted},
-        iterates=iterates, certificate=certificate,
-    )
+        if self._extrapolated:
+            return False
+        f = history[-1]
+        self._vgap = _v_gap(VStepDatafit.from_data(problem.data, U), self._state, V, U, problem.modality_sizes,
+                            problem.lam1, problem.lam2, self.tol)
+        return self._vgap.gap <= self.tol * max(1.0, abs(f)) and self._ugap.gap <= self.tol * max(1.0, abs(f))
+
+    def finish(self, problem: TRALProblem, result: SolverResult) -> SolverResult:
+        F = result.objective
+        result.certificate = {
+            "kind": "partial optimum (both block steps)",
+            "v_step_gap": self._vgap.gap,
+            "u_step_gap": self._ugap.gap,
+            "relative_v_step_gap": self._vgap.gap / max(1.0, abs(F)),
+            "relative_u_step_gap": self._ugap.gap / max(1.0, abs(F)),
+            "rtol": self.tol,
+        }
+        result.guards = {"tol": self.tol, "inner_max_iter": self.inner_max_iter, "inner_iterations": self._n_inner,
+                         "gram": "eigh (singular)" if self._state.factor.singular else "cholesky",
+                         "anderson_accepted": self._n_accepted}
+        return result
+
+
+def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,
+          **options: object) -> SolverResult:
+    """``Fast(**options).solve(problem, V0, U0)`` (see :class:`Fast`)."""
+    return Fast(**options).solve(problem, V0, U0)
 
 
 __all__ = [
-    "DEFAULT_TOL", "UStepDatafit", "VStepDatafit", "VStepState", "representation_step", "solve", "u_step",
+    "DEFAULT_TOL", "Fast", "UStepDatafit", "VStepDatafit", "VStepState", "representation_step", "solve", "u_step",
     "u_step_gap", "v_step", "v_step_gap",
 ]
