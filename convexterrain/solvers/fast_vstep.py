@@ -21,8 +21,11 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   by the SVD of U (:func:`~convexterrain.tral.prox.prox_a_rotated`); for λ1, λ2 > 0 it is
   prox_{λ1R}(Y − Γ*Uᵀ) with Γ* from the dual of the prox
   (:func:`~convexterrain.tral.prox.prox_r_plus_a`, run by :class:`.fast_prox.RPlusAProx`),
-  whose Γ is also the A-part of the dual point the gap is computed from. R-blocks are exactly zero through the
-  soft-threshold, A-blocks through the rotated threshold.
+  whose Γ is also the A-part of the dual point the gap is computed from. R-blocks are
+  exactly zero through the soft-threshold, A-blocks through the rotated threshold. Once
+  the zero pattern is the same at two gap checks, Newton's method on that pattern
+  (:mod:`.fast_newton`) is tried once; its point is kept only when its gap is smaller.
+  FISTA's rate is set by the condition number of G; Newton's is not.
 """
 
 from __future__ import annotations
