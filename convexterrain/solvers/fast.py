@@ -5,35 +5,67 @@ convex block steps, as ``mm`` and ``alternating`` do, but solves each one with a
 first-order method that produces exact zeros and stops on a duality gap:
 
 * V-step (and Eq. 3): exact block coordinate descent with Anderson extrapolation when
-  λ2 = 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A when λ2 > 0
-  (:mod:`.fast_vstep`, which says why);
+  λ2 = 0; when λ2 > 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A
+  until the zero pattern settles, then Newton's method on that pattern
+  (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why);
 * U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`).
+
+Why these choices, from profiles of the full fit (cProfile, one BLAS thread; n = 2000,
+d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
+
+1. The plain alternation crept: 127 outer iterations at n = 2000, d = 300, each V-step
+   solved afresh. A safeguarded Anderson extrapolation of the outer sequence (V_t, U_t)
+   every ``OUTER_ANDERSON_K`` alternations, kept only when it lowers F (the
+   extrapolation skglm applies to its inner BCD, applied here to the alternation; zero
+   blocks shared by the combined iterates stay exactly zero), cut that to 22.
+2. Inside the V-step, FISTA needed ~125 iterations per step at d = 1000 because G is
+   badly conditioned; Newton on the settled zero pattern (each Newton system by CG
+   preconditioned with the factor of G held for the gaps) cut the FISTA iterations of a
+   whole fit from 3400 to 190.
+3. What remained was set-up repeated per call: the prox's block indices and ‖U‖₂ (now
+   :class:`.fast_prox.RPlusAProx`), an eigvalsh of G per V-step (λ_max(G) is now
+   computed once), the SVD-based start on the n × d data (:func:`_start` uses the
+   normal equations), and the extrapolation's F test on the n × d data (now from the
+   statistics, :func:`_objective`).
+
+Rejected: ADMM or Douglas–Rachford for the V-step in the eigenbasis of G (every prox
+closed form, but the rate depends on the penalty parameter against the spread of G's
+spectrum, and each iteration costs two d × d rotations); working sets and screening
+(at the paper's λ nothing is zero, so they would not shorten anything there).
 
 Everything works on G = XᵀX, XᵀZ, XᵀY, ‖Z‖², ‖Y‖² (:mod:`convexterrain.tral.datafit`):
 after one pass over the data (or the chunked accumulation of
 :mod:`convexterrain.tral.chunked`) nothing costs more with n. G is factorised once per fit.
 
 Stopping. The outer loop ends when (V, U) is a certified partial optimum: the V-step gap
-at (V, U) and the U-step gap at U are both ≤ ``tol · max(1, |F|)``. Each inner step is
-solved to that tolerance too. The result's ``certificate`` holds both gaps; the
-verification suite's ``certify_*`` functions check them independently in the tests.
+at (V, U) and the U-step gap at U are both ≤ ``tol · max(1, |F|)``. Far from it each
+block step is solved only to a tenth of the gap just measured (inexact alternation).
+The result's ``certificate`` holds both gaps; the verification suite's ``certify_*``
+functions check them independently in the tests. A certified partial optimum is what a
+descent method on a biconvex F can promise: two runs (say with and without the
+extrapolation, or warm and cold along a λ path) may certify different ones.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 
 from ..errors import DataError, SolverError
 from ..tral.datafit import UStepDatafit, VStepDatafit
+from ..tral.norms import ANorm, RNorm
 from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .base import Solver, StepInterrupted
 from .fast_gap import Gap, u_step_gap, v_step_gap
 from .fast_ustep import solve_u_step
-from .fast_vstep import StepResult, VStepState, solve_v_step
+from .fast_vstep import StepResult, VStepState, _anderson, solve_v_step
 from .result import SolverResult
 
 DEFAULT_TOL = 1e-6
+# Outer iterates combined by each Anderson extrapolation (every K alternations).
+OUTER_ANDERSON_K = 3
 
 
 def representation_step(
@@ -68,6 +100,47 @@ def u_step(
     return solve_u_step(UStepDatafit.from_data(data, V), V, sizes, lam2, U0, rtol=rtol, max_iter=max_iter)
 
 
+def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
+           lam1: float, lam2: float, tol: float = 0.0) -> Gap:
+    """The smaller of two sound V-step gaps: with the A-part of the dual built from V alone,
+    and with the Γ that the last FISTA V-step's prox left in ``state``.
+
+    Both are upper bounds on F_U(V) − min F_U, so the smaller one is. The first is loose
+    when a modality has V^jU = 0 (its Γ_j is then a least-squares guess); the prox's Γ is
+    the one FISTA stopped on, and without it the outer loop measured a gap 10× above the
+    one the V-step had just certified and never stopped (λ = λ_max/20, n = 300, d = 30).
+    """
+    gap_s = None
+    if lam2 > 0 and state.Gam is not None and state.Gam.shape == (V.shape[0], U.shape[1]):
+        gap_s = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2, Gam=state.Gam)
+        if gap_s.relative <= tol:
+            return gap_s  # already certified: the second gap (a Cholesky solve) is not needed
+    gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
+    return gap_s if gap_s is not None and gap_s.gap < gap.gap else gap
+
+
+def _objective(problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> float:
+    """Eq. (4) from the sufficient statistics: one product with G (d × d) instead of one with
+    the n × d data, for the extrapolation's accept test (the loop's F is problem.objective)."""
+    sizes = problem.modality_sizes
+    pen = problem.lam1 * RNorm(sizes).value(V) + (problem.lam2 * ANorm(sizes).value(V, U) if problem.lam2 > 0 else 0.0)
+    return VStepDatafit.from_data(problem.data, U).value(V) + pen
+
+
+def _start(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 1 steps 1–2 (as :func:`.init.least_squares_init`) from the normal equations.
+
+    V(1) = G⁺XᵀZ with the factor of G the fit holds anyway (XᵀZ lies in the range of G, so
+    this is the minimum-norm least-squares solution), then U(1) = H⁺VᵀXᵀY, H = VᵀGV (c × c).
+    The SVD-based ``lstsq`` on the data took 3.3 s of a 13 s fit at n = 4000, d = 1000 raw.
+    """
+    data = problem.data
+    V = state.factor.solve(data.xtz)
+    H = V.T @ (data.gram @ V)
+    U = np.linalg.lstsq(H, V.T @ data.xty, rcond=1e-10)[0]
+    return V, U
+
+
 class Fast(Solver):
     """Alternate certified V- and U-steps until (V, U) is a certified partial optimum.
 
@@ -76,6 +149,7 @@ class Fast(Solver):
     tol : relative duality gap of both block steps at which to stop (default 1e-6).
     inner_max_iter : iteration limit of each block step.
     state : factorisations of G from an earlier fit on the same data (λ paths reuse it).
+    anderson : extrapolate the outer alternation (default True; False gives plain alternation).
     **options : the other shared options of :class:`~convexterrain.solvers.base.Solver`.
 
     The result's ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds
@@ -89,9 +163,18 @@ class Fast(Solver):
     default_tol = DEFAULT_TOL
     default_max_iter = 500
 
-    def __init__(self, *, inner_max_iter: int = 10_000, state: VStepState | None = None, **options: object) -> None:
-        self.inner_max_iter, self.state = inner_max_iter, state
+    def __init__(self, *, inner_max_iter: int = 10_000, state: VStepState | None = None, anderson: bool = True,
+                 **options: object) -> None:
+        self.inner_max_iter, self.state, self.anderson = inner_max_iter, state, anderson
+        self._pending_state: VStepState | None = None
         super().__init__(**options)
+
+    def solve(self, problem: TRALProblem, V0: np.ndarray | None = None, U0: np.ndarray | None = None) -> SolverResult:
+        """As :meth:`Solver.solve`; the default start comes from the normal equations (:func:`_start`)."""
+        if V0 is None and U0 is None and self.applies_to(problem) is None:
+            self._pending_state = self.state or VStepState.build(problem.data.gram, problem.modality_sizes)
+            V0, U0 = _start(problem, self._pending_state)
+        return super().solve(problem, V0, U0)
 
     def check(self) -> None:
         super().check()
@@ -100,7 +183,10 @@ class Fast(Solver):
                             f"got {self.tol!r}")
 
     def setup(self, problem: TRALProblem) -> None:
-        self._state = VStepState.build(problem.data.gram, problem.modality_sizes) if self.state is None else self.state
+        self._state = self._pending_state or self.state or VStepState.build(problem.data.gram, problem.modality_sizes)
+        self._pending_state = None
+        self._outer: deque[np.ndarray] = deque(maxlen=OUTER_ANDERSON_K + 1)
+        self._n_accepted, self._t, self._extrapolated = 0, 0, False
         # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
         self._vgap = self._ugap = Gap(float("inf"), float("nan"))
         self._n_inner = {"v": 0, "u": 0}
@@ -109,7 +195,7 @@ class Fast(Solver):
         data, sizes, lam1, lam2, tol = problem.data, problem.modality_sizes, problem.lam1, problem.lam2, self.tol
         rtol_abs = tol * max(1.0, abs(F))
         df_v = VStepDatafit.from_data(data, U)
-        self._vgap = v_step_gap(df_v, self._state.factor, V, U, sizes, lam1, lam2)
+        self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
         if self._vgap.gap > rtol_abs:
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
@@ -130,13 +216,35 @@ class Fast(Solver):
             except SolverError as exc:
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             U, self._ugap, self._n_inner["u"] = res_u.x, res_u.gap, self._n_inner["u"] + res_u.n_iter
+        return self._extrapolate(problem, V, U)
+
+    def _extrapolate(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Anderson extrapolation of the outer alternation (module docstring), kept only when
+        it lowers F; :meth:`stop` then measures nothing and the next step both gaps."""
+        self._t += 1
+        self._extrapolated = False
+        if not self.anderson:
+            return V, U
+        self._outer.append(np.concatenate([V.ravel(), U.ravel()]))
+        if len(self._outer) == OUTER_ANDERSON_K + 1 and self._t % OUTER_ANDERSON_K == 0:
+            x_acc = _anderson(list(self._outer))
+            if x_acc is not None:
+                V_acc, U_acc = x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
+                if _objective(problem, V_acc, U_acc) < _objective(problem, V, U):
+                    self._outer.clear()
+                    self._outer.append(x_acc)
+                    self._n_accepted += 1
+                    self._extrapolated = True
+                    return V_acc, U_acc
         return V, U
 
     def stop(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, history: list[float]) -> bool:
         # Certified partial optimum: V optimal for this U and U optimal for this V.
+        if self._extrapolated:
+            return False
         f = history[-1]
-        self._vgap = v_step_gap(VStepDatafit.from_data(problem.data, U), self._state.factor, V, U,
-                                problem.modality_sizes, problem.lam1, problem.lam2)
+        self._vgap = _v_gap(VStepDatafit.from_data(problem.data, U), self._state, V, U, problem.modality_sizes,
+                            problem.lam1, problem.lam2, self.tol)
         return self._vgap.gap <= self.tol * max(1.0, abs(f)) and self._ugap.gap <= self.tol * max(1.0, abs(f))
 
     def finish(self, problem: TRALProblem, result: SolverResult) -> SolverResult:
@@ -150,7 +258,8 @@ class Fast(Solver):
             "rtol": self.tol,
         }
         result.guards = {"tol": self.tol, "inner_max_iter": self.inner_max_iter, "inner_iterations": self._n_inner,
-                         "gram": "eigh (singular)" if self._state.factor.singular else "cholesky"}
+                         "gram": "eigh (singular)" if self._state.factor.singular else "cholesky",
+                         "anderson_accepted": self._n_accepted}
         return result
 
 

@@ -20,9 +20,12 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   used, with the exact prox of the penalty: for λ1 = 0 it is closed form after rotating
   by the SVD of U (:func:`~convexterrain.tral.prox.prox_a_rotated`); for λ1, λ2 > 0 it is
   prox_{λ1R}(Y − Γ*Uᵀ) with Γ* from the dual of the prox
-  (:func:`~convexterrain.tral.prox.prox_r_plus_a`), whose Γ is also the A-part of the
-  dual point the gap is computed from. R-blocks are exactly zero through the
-  soft-threshold, A-blocks through the rotated threshold.
+  (:func:`~convexterrain.tral.prox.prox_r_plus_a`, run by :class:`.fast_prox.RPlusAProx`),
+  whose Γ is also the A-part of the dual point the gap is computed from. R-blocks are
+  exactly zero through the soft-threshold, A-blocks through the rotated threshold. Once
+  the zero pattern is the same at two gap checks, Newton's method on that pattern
+  (:mod:`.fast_newton`) is tried once; its point is kept only when its gap is smaller.
+  FISTA's rate is set by the condition number of G; Newton's is not.
 """
 
 from __future__ import annotations
@@ -32,13 +35,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse.linalg
 
 from ..errors import SolverError
 from ..tral.datafit import VStepDatafit
 from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
-from ..tral.prox import block_minimize, prox_a_rotated, prox_r_plus_a
+from ..tral.prox import block_minimize, prox_a_rotated
 from .fast_gap import Gap, GramFactor, v_step_gap
+from .fast_newton import newton_polish
+from .fast_prox import RPlusAProx
 
 ANDERSON_K = 5
 GAP_EVERY = 5
@@ -50,6 +56,7 @@ class VStepState:
 
     factor: GramFactor
     block_eigs: list[tuple[np.ndarray, np.ndarray]]
+    gram_lmax: float
     Gam: np.ndarray | None = None
 
     @classmethod
@@ -58,7 +65,22 @@ class VStepState:
         for g in modality_slices(sizes):
             w, Q = np.linalg.eigh(G[g, g])
             eigs.append((np.maximum(w, 0.0), Q))
-        return cls(GramFactor(G), eigs)
+        # λ_max(G) once per fit: the V-step's Lipschitz constant is 2 λ_max(G) λ_max(M) and
+        # only M changes between outer iterations (an eigvalsh of G each time was ~8 % of a fit).
+        return cls(GramFactor(G), eigs, _lambda_max(G))
+
+
+def _lambda_max(G: np.ndarray) -> float:
+    """An upper bound on λ_max(G), tight to 0.1 %: Lanczos above d = 200 (a full eigvalsh
+    costs as much as the Cholesky there), its 1e-6 estimate raised by 0.1 % because
+    Lanczos converges from below and FISTA needs L ≥ the true Lipschitz constant."""
+    if G.shape[0] > 200:
+        try:
+            return 1.001 * max(float(scipy.sparse.linalg.eigsh(G, k=1, which="LA", return_eigenvectors=False,
+                                                                tol=1e-6)[0]), 0.0)
+        except scipy.sparse.linalg.ArpackError:
+            pass
+    return max(float(np.linalg.eigvalsh(G)[-1]), 0.0) if G.size else 0.0
 
 
 @dataclass
@@ -264,7 +286,7 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
 
 def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
     G, M, B = df.G, df.M, df.B
-    L = df.lipschitz
+    L = 2.0 * state.gram_lmax * float(np.linalg.eigvalsh(M)[-1])
     if L <= 0:
         L = 1.0
     P, s, _ = np.linalg.svd(U, full_matrices=True)
@@ -272,6 +294,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
     s_pad[: s.size] = s
     slices = modality_slices(sizes)
     Gam = state.Gam
+    prox_ra = RPlusAProx(U, sizes)
 
     def prox(Z: np.ndarray) -> np.ndarray:
         nonlocal Gam
@@ -281,7 +304,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             for g in slices:
                 Xt[g] = prox_a_rotated(Zt[g], s_pad, lam2 / L)
             return Xt @ P.T
-        X, Gam_p = prox_r_plus_a(Z, U, sizes, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
+        X, Gam_p = prox_ra(Z, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
         Gam = L * Gam_p
         return X
 
@@ -292,6 +315,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
     F = value(X, GX)
     X_prev, GX_prev, t = X, GX, 1.0
     gap = Gap(float("inf"), F)
+    last_support, tried = None, False
     for it in range(1, max_iter + 1):
         mom = (t - 1.0) / (0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t)))
         Y = X + mom * (X - X_prev)
@@ -313,6 +337,21 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             gap = v_step_gap(df, state.factor, X, U, sizes, lam1, lam2, Gam=Gam, GV=GX)
             if gap.relative <= rtol:
                 break
+            # Once the zero pattern has stopped changing, Newton on it (fast_newton says why);
+            # kept only when its gap is smaller, tried once per pattern.
+            support = X != 0
+            if last_support is not None and np.array_equal(support, last_support) and not tried:
+                tried = True
+                polished = newton_polish(df, state.factor, X, U, sizes, lam1, lam2, rtol)
+                if polished is not None and polished[1].gap < gap.gap:
+                    X, gap = polished
+                    GX = G @ X
+                    X_prev, GX_prev, F, t = X, GX, value(X, GX), 1.0
+                    if gap.relative <= rtol:
+                        break
+            elif last_support is None or not np.array_equal(support, last_support):
+                tried = False
+            last_support = support
         if time_limit is not None and time.perf_counter() - t0 >= time_limit:
             break
     state.Gam = Gam
