@@ -43,14 +43,15 @@ def test_bad_input_is_a_data_error(runs_dataset):
 
 
 def test_two_fits_of_the_same_data_are_bit_identical_whatever_numpy_global_state():
-    # 600 x 100 (fewer than ten rows per feature) with 10 components makes scikit-learn choose its randomised SVD for the PCA; an unseeded
-    # one draws from numpy's global state, so the two fits below would differ in their last bits.
+    # 600 x 100 (fewer than ten rows per feature) with 10 components makes scikit-learn choose its
+    # randomised SVD for the PCA; an unseeded one draws from numpy's global state (set below on purpose
+    # to two values), so the two fits would differ in their last bits.
     rng = np.random.default_rng(3)
     X = rng.standard_normal((600, 100))
     Y = X[:, :2] @ np.array([[1.0, 0.5], [-0.5, 1.0]]) + 0.1 * rng.standard_normal((600, 2))
     t = (X[:, 0] > 0).astype(int)
-    np.random.seed(1)
+    np.random.seed(1)  # noqa: NPY002 - the legacy global state is what an unseeded PCA reads
     one = LfD(n_components=2, n_pca=10).fit(X, Y, t).predict(X)
-    np.random.seed(2)
+    np.random.seed(2)  # noqa: NPY002
     two = LfD(n_components=2, n_pca=10).fit(X, Y, t).predict(X)
     assert np.array_equal(one, two)
