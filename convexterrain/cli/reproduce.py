@@ -34,5 +34,7 @@ def register(sub) -> None:
         q = papers.add_parser(name, help=(module.__doc__ or name).strip().splitlines()[0])
         q.add_argument("--quick", action="store_true", help="fewer runs and folds (under two minutes)")
         q.add_argument("--out", default=None, help="results directory (default: paper_repro/<paper>/results)")
+        q.add_argument("--fresh", action="store_true",
+                       help="discard the finished units of an interrupted run in --out instead of resuming it")
         module.add_arguments(q)
         q.set_defaults(func=_cmd_reproduce, reproduction=module)

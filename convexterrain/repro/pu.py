@@ -36,6 +36,7 @@ from ..sim.lidar_track import record_track
 from ..sim.lidar_worlds import campus_scene, forest_scene
 from ..verification.cli_support import versions
 from ..verification.reports import write_json_atomic, write_text_atomic
+from .checkpoint import Checkpoint, pins_from_args
 from .pu_data import TrackMaps, stack_maps, track_maps
 
 #: robot -> (training route on the campus, [(evaluation track name, scene, route), ...]).
@@ -116,8 +117,29 @@ def _c_diagnostics(model: pu.ElkanNoto) -> dict:
     return {"c": model.c_, "c_word_counts": counts}
 
 
-def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dict, dict]:
-    """Simulate, train and evaluate; returns (results, maps for the figures)."""
+def track_arrays(tm: TrackMaps) -> dict[str, np.ndarray]:
+    """The arrays of a track's local maps, flat (a checkpoint unit's members)."""
+    out = {f"truth__{k}": t for k, t in enumerate(tm.truth)}
+    for a, maps in tm.maps.items():
+        for k, m in enumerate(maps):
+            out.update({f"{a}__{k}__ij": m.ij, f"{a}__{k}__words": m.words, f"{a}__{k}__labelled": m.labelled})
+    return out
+
+
+def track_from_arrays(name: str, arrays: dict[str, np.ndarray]) -> TrackMaps:
+    """The inverse of :func:`track_arrays`."""
+    n = sum(key.startswith("truth__") for key in arrays)
+    maps = {a: [LocalMap(arrays[f"{a}__{k}__ij"], arrays[f"{a}__{k}__words"], arrays[f"{a}__{k}__labelled"])
+                for k in range(n)] for a in ABLATIONS}
+    return TrackMaps(name, maps, [arrays[f"truth__{k}"] for k in range(n)])
+
+
+def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkpoint | None = None
+                    ) -> tuple[dict, dict]:
+    """Simulate, train and evaluate; returns (results, maps for the figures).
+
+    With ``ckpt``, each recorded track is a checkpoint unit (loaded if already finished).
+    """
     t0 = time.perf_counter()
     lidar = Lidar(n_beams=params["n_beams"], n_azimuth=params["n_azimuth"], max_range=params["max_range"])
     scenes = {"campus": campus_scene(seed), "forest": forest_scene(seed + 1)}
@@ -129,21 +151,27 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
     tracks: dict[tuple[str, str], TrackMaps] = {}
     stats: dict[str, dict] = {}
     for k, (robot, scene_name, route) in enumerate(tqdm(jobs, desc="tracks", disable=not progress)):
-        scene = scenes[scene_name]
-        tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
-                          max_length=params["max_length"], seed=seed * 1000 + k, progress=progress)
-        tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
-        tracks[robot, route] = tm
-        stats[route] = {"length_m": float(tr.s[-1]), "windows": len(tr.s), "local_maps": len(tm.truth),
-                        "points": int(sum(len(p) for p in tr.points)),
-                        "cells_evaluated": int(sum(len(t) for t in tm.truth)),
-                        "traversable_fraction": float(np.mean(np.concatenate(tm.truth))),
-                        "labelled_cells": int(sum(m.labelled.sum() for m in tm.maps["Full"]))}
-        if route in FIGURE_TRACKS:
-            mid = len(tm.truth) // 2
-            lm = tm.maps["Full"][mid]
-            figure_maps.update({f"{route}_ij": lm.ij, f"{route}_truth": tm.truth[mid], f"{route}_labelled": lm.labelled,
-                                f"{route}_aerial": _top_view(scene, lm.ij, params["cell"])})
+        def one_track(k=k, robot=robot, scene=scenes[scene_name], route=route) -> tuple[dict, dict]:
+            tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
+                              max_length=params["max_length"], seed=seed * 1000 + k, progress=progress)
+            tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
+            st = {"length_m": float(tr.s[-1]), "windows": len(tr.s), "local_maps": len(tm.truth),
+                  "points": int(sum(len(p) for p in tr.points)), "cells_evaluated": int(sum(len(t) for t in tm.truth)),
+                  "traversable_fraction": float(np.mean(np.concatenate(tm.truth))),
+                  "labelled_cells": int(sum(m.labelled.sum() for m in tm.maps["Full"]))}
+            figs = {}
+            if route in FIGURE_TRACKS:
+                mid = len(tm.truth) // 2
+                lm = tm.maps["Full"][mid]
+                figs = {f"{route}_ij": lm.ij, f"{route}_truth": tm.truth[mid], f"{route}_labelled": lm.labelled,
+                        f"{route}_aerial": _top_view(scene, lm.ij, params["cell"])}
+            return {"stats": st, "figure_maps": sorted(figs)}, {**track_arrays(tm), **figs}
+
+        # Each track is saved as it is recorded; a rerun with the same arguments loads it (repro/checkpoint.py).
+        value, arrays = ckpt.unit(f"track-{robot}-{route}", one_track) if ckpt is not None else one_track()
+        tracks[robot, route] = track_from_arrays(route, arrays)
+        stats[route] = value["stats"]
+        figure_maps.update({name: arrays[name] for name in value["figure_maps"]})
     for robot, (train, tests) in EXPERIMENTS.items():
         tm = tracks[robot, train]
         out = {}
@@ -300,12 +328,14 @@ def _save_npz(path: Path, arrays: dict) -> Path:
 def run(args: argparse.Namespace) -> int:
     params = {**PARAMS, **(QUICK if args.quick else {})}
     out = Path(args.out) if args.out else Path("paper_repro") / "pu" / ("results_quick" if args.quick else "results")
-    results, figure_maps = run_experiments(params, args.seed, progress=not args.quiet)
+    ckpt = Checkpoint(out, "pu", pins_from_args(args, parameters=params), fresh=getattr(args, "fresh", False))
+    results, figure_maps = run_experiments(params, args.seed, progress=not args.quiet, ckpt=ckpt)
     results["manifest"]["quick"] = bool(args.quick)
     write_json_atomic(out / "results.json", results)
     write_text_atomic(out / "measures.csv", measures_csv(results))
     _save_npz(out / "maps.npz", figure_maps)
     written = draw_figures(out)
+    ckpt.clear()  # every output is written: the results directory holds results only
     print(measures_csv(results), end="")
     print(f"wrote {out / 'results.json'}, {out / 'measures.csv'}, {out / 'maps.npz'}, "
           + ", ".join(str(p) for p in written))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ from ..planning.costs import EPSILON, LAMBDA_LE, RunningMidrange
 from ..report import format_table
 from ..sim.rover import INDOOR, OUTDOOR, Rover
 from ..sim.rover_world import RoverWorld
+from .checkpoint import Checkpoint, pins_from_args
 from .rtile_agent import Agent, Area, make_model
 
 #: Table 3 of the paper, sequence ABCD (the others differ by one marginal class):
@@ -368,12 +370,16 @@ def run(args: argparse.Namespace) -> int:
     jobs = [("test1", s, None) for s in sequences]
     jobs += [(t, rep, kind) for t in ("test3", "test4") for rep in range(args.reps) for kind in ("default", "rtile")]
     res: dict = {"test1": [], "test3": {"default": [], "rtile": []}, "test4": {"default": [], "rtile": []}}
+    # Each test / repetition is saved as it finishes; a rerun with the same arguments loads
+    # the finished ones instead of driving them again (repro/checkpoint.py).
+    ckpt = Checkpoint(out, "rtile", pins_from_args(args), fresh=getattr(args, "fresh", False))
     for test, what, kind in tqdm(jobs, desc="rtile", disable=args.no_progress):
-        if test == "test1":
-            res["test1"].append(run_test1(what, args.seed))
-        else:
-            fn = run_test3 if test == "test3" else run_test4
-            res[test][kind].append(fn(what, args.seed, kind == "rtile", args.inference))
+        key = f"{test}-{what}" if test == "test1" else f"{test}-rep{what}-{kind}"
+        fn = run_test1 if test == "test1" else run_test3 if test == "test3" else run_test4
+        call = partial(fn, what, args.seed) if test == "test1" else \
+            partial(fn, what, args.seed, kind == "rtile", args.inference)
+        unit = ckpt.unit(key, call)[0]
+        (res["test1"] if test == "test1" else res[test][kind]).append(unit)
     summary = summarise(res)
     res["summary"] = summary
     paper = {"table3": PAPER_TABLE3, "table4": PAPER_TABLE4, "table5": PAPER_TABLE5}
@@ -386,6 +392,7 @@ def run(args: argparse.Namespace) -> int:
     manifest = _manifest(args, time.perf_counter() - t0, git)
     manifest["files"] = ["results.json", "tables.txt", "paper_numbers.json"] + [f.name for f in figs]
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=2), binary=False)
+    ckpt.clear()  # every output is written: the results directory holds results only
     print(text)
     print(f"wrote {results_path}, {out / 'tables.txt'}, {len(figs)} figures and {out / 'manifest.json'}")
     return 0

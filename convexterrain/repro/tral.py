@@ -48,6 +48,7 @@ from ..estimators import TRAL
 from ..metrics import per_run_scores
 from ..sim.run import simulate_run
 from .cache import default_dataset
+from .checkpoint import Checkpoint, array_digest, pins_from_args
 from .terrain_dataset import _mp_context
 from .tral_claims import (
     claims_markdown,
@@ -192,6 +193,16 @@ def _run_task(task: tuple[str, tuple]) -> object:
     return run_fold(*task_args) if kind == "fold" else lambda_sweep(*task_args)
 
 
+def _task_key(task: tuple[str, tuple]) -> str:
+    kind, task_args = task
+    return "sweep" if kind == "sweep" else f"fold-{task_args[1].protocol}-{task_args[1].fold}"
+
+
+def _unit_value(task: tuple[str, tuple], value: object) -> object:
+    # A checkpointed fold is a FoldResult's fields; the sweep is its list of rows.
+    return FoldResult(**value) if task[0] == "fold" else value
+
+
 def _write_partial(out: Path, tasks: list, done: dict[int, object]) -> None:
     """The CSV files of every completed task, in task order."""
     result = FoldResult()
@@ -299,23 +310,36 @@ def run(args: argparse.Namespace) -> int:
     # completed fold (in split order), so an interrupted run leaves usable partial results.
     tasks = [("sweep", (ds, cfg, args.seed, n_folds))] if sweep else []
     tasks += [("fold", (ds, split, METHODS, cfg, args.seed)) for split in splits]
-    done: dict[int, object] = {}
-    with tqdm(total=len(tasks), desc="TRAL reproduction", unit="task", disable=args.quiet) as bar:
-        if args.jobs > 1:
+    # Each finished task is also saved as a checkpoint unit: a rerun of an interrupted run
+    # with the same arguments loads those and computes only the rest (repro/checkpoint.py).
+    ckpt = Checkpoint(out, "tral", pins_from_args(args, dataset_sha256=array_digest(
+        ds.X, ds.Y, ds.terrain, ds.run_ids, np.array(ds.modality_sizes))), fresh=getattr(args, "fresh", False))
+    keys = [_task_key(t) for t in tasks]
+    done: dict[int, object] = {i: _unit_value(t, ckpt.load(k)[0]) for i, (t, k) in enumerate(zip(tasks, keys))
+                               if k in ckpt}
+    if done:  # the files of the units finished before an interruption, whatever happens next
+        _write_partial(out, tasks, done)
+
+    def finished(i: int, value: object) -> None:
+        saved = ckpt.save(keys[i], asdict(value) if isinstance(value, FoldResult) else value)[0]
+        done[i] = _unit_value(tasks[i], saved)  # as a resumed run will load it
+        _write_partial(out, tasks, done)
+        bar.update()
+
+    todo = [i for i in range(len(tasks)) if i not in done]
+    with tqdm(total=len(tasks), initial=len(done), desc="TRAL reproduction", unit="task", disable=args.quiet) as bar:
+        if args.jobs > 1 and len(todo) > 1:
             with ProcessPoolExecutor(max_workers=args.jobs, mp_context=_mp_context()) as pool:
-                futures = {pool.submit(_run_task, t): i for i, t in enumerate(tasks)}
+                futures = {pool.submit(_run_task, tasks[i]): i for i in todo}
                 for fut in as_completed(futures):
-                    done[futures[fut]] = fut.result()
-                    _write_partial(out, tasks, done)
-                    bar.update()
+                    finished(futures[fut], fut.result())
         else:
-            for i, task in enumerate(tasks):
-                done[i] = _run_task(task)
-                _write_partial(out, tasks, done)
-                bar.update()
+            for i in todo:
+                finished(i, _run_task(tasks[i]))
     write_timing(out, ds, quick, args.seed)
     write_manifest(out, args, ds, cfg, n_folds, unfamiliar_folds, time.perf_counter() - started)
     claims = finish(out)
+    ckpt.clear()  # every output is written: the results directory holds results only
     if not args.quiet:
         for name in ("table1.md", "table2.md"):  # a run with --only may have one protocol only
             if (out / name).exists():
