@@ -21,6 +21,21 @@ from functools import cached_property
 import numpy as np
 
 from .._validation import as_float_matrix, check_magnitude, check_rows
+from ..errors import DataError
+
+#: Largest working memory of the thin QR by default: 2 GiB, the same budget as the solvers'
+#: dense systems (``solvers.linalg.DENSE_MEMORY_BUDGET``, which this layer cannot import).
+QR_MEMORY_BUDGET = 2 * 2**30
+
+
+def qr_bytes(n: int, d: int) -> int:
+    """Bytes of the arrays a thin QR of an n × d float64 X holds at once.
+
+    LAPACK's geqrf works on a Fortran-ordered copy of X (n·d), ``mode="reduced"`` then
+    forms Q (n·k) and R (k·d), k = min(n, d); the input X itself is the caller's.
+    """
+    k = min(n, d)
+    return 8 * (n * d + n * k + k * d)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,8 +56,25 @@ class LeastSquaresData:
         return cls(X, Z, Y, 0.0, 0.0, X.shape[0], "raw")
 
     @classmethod
-    def compressed(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> LeastSquaresData:
+    def compressed(cls, X: np.ndarray, Y: np.ndarray, Z: np.ndarray,
+                   memory_budget: float = QR_MEMORY_BUDGET) -> LeastSquaresData:
+        """Thin-QR compression of (X, Y, Z).
+
+        Raises
+        ------
+        DataError
+            When the factorisation's working arrays would exceed ``memory_budget`` bytes
+            (:func:`qr_bytes`); the message points to the chunked path, which needs O(d²).
+        """
         X, Y, Z = _check(X, Y, Z)
+        need = qr_bytes(*X.shape)
+        if need > memory_budget:
+            n, d = X.shape
+            raise DataError(
+                f"the thin QR of X ({n} x {d}) needs about {need / 2**30:.2f} GiB, above the memory budget of "
+                f"{memory_budget / 2**30:.2f} GiB; accumulate the sufficient statistics in row chunks instead "
+                f"(TRALProblem(SufficientStatistics.from_arrays(X, Y, Z).least_squares_data(), sizes, lam1, lam2), "
+                f"convexterrain.tral.chunked: O(d^2) memory, X may be a numpy memmap), or raise memory_budget")
         Q, R = np.linalg.qr(X, mode="reduced")  # Q (n, k), R (k, d), k = min(n, d)
         QtZ, QtY = Q.T @ Z, Q.T @ Y
         # The residual constants are computed from the projected-out part directly,

@@ -262,3 +262,28 @@ def test_default_budget_refuses_a_huge_dense_system_before_allocating():
     d, c = 4000, 5
     with pytest.raises(ct.DataError, match="GiB"):
         _v_step_dense(np.empty((0, 0)), np.eye(c), np.zeros((d, c)), np.zeros(d), np.zeros((d, c)))
+
+
+def test_thin_qr_above_its_memory_budget_is_refused_with_the_chunked_alternative():
+    import tracemalloc
+
+    from convexterrain.tral.chunked import SufficientStatistics
+    from convexterrain.tral.stats import LeastSquaresData, qr_bytes
+
+    ds = make_tral_instance(n=3000, modality_sizes=(30, 30), n_classes=3, seed=2)
+    need = qr_bytes(3000, 60)
+    with pytest.raises(ct.DataError, match="SufficientStatistics") as err:
+        LeastSquaresData.compressed(ds.X, ds.Y, ds.Z, memory_budget=need - 1)
+    assert "3000 x 60" in str(err.value) and "memory budget" in str(err.value)
+    # The estimate is what the factorisation really holds (numpy's allocations are traced).
+    tracemalloc.start()
+    qr = LeastSquaresData.compressed(ds.X, ds.Y, ds.Z, memory_budget=need)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert 0.8 * need <= peak <= 1.25 * need
+    # The alternative the message names gives the same objective.
+    chunked = SufficientStatistics.from_arrays(ds.X, ds.Y, ds.Z, chunk_rows=500).least_squares_data()
+    V, U = np.random.default_rng(0).standard_normal((60, 3)), np.random.default_rng(1).standard_normal((3, 2))
+    f_qr = ct.TRALProblem(qr, ds.modality_sizes, 0.1, 0.1).objective(V, U)
+    f_chunked = ct.TRALProblem(chunked, ds.modality_sizes, 0.1, 0.1).objective(V, U)
+    assert f_chunked == pytest.approx(f_qr, rel=1e-10)
