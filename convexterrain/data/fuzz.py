@@ -185,6 +185,70 @@ def valid_labels_bytes() -> bytes:
     return b"start,end,terrain\n0.0,12.5,grass\n12.5,30.0,concrete\n"
 
 
+def valid_study_bytes() -> bytes:
+    """A small convergence-study CSV as ``verification.study.write_csv`` writes it."""
+    from ..verification.study import write_csv
+
+    rows = [{"problem": "p", "lam1": 0.1, "lam2": 0.1, "solver": s, "iteration": it, "time": 0.01 * it,
+             "objective": 3.0 - it, "gap": 2.0 - it if s == "mm" else float("nan"), "increase": int(it == 2)}
+            for s in ("mm", "paper") for it in range(3)]
+    with tempfile.TemporaryDirectory() as tmp:
+        return write_csv(rows, Path(tmp) / "study.csv").read_bytes()
+
+
+def valid_rtile_results_bytes() -> bytes:
+    """A small ``results.json`` of ``reproduce rtile``: one default and one RTILE run per test."""
+    run = {"sections": [{"M_soft": 0.2, "M_dist": 4.0}], "path": [[0.0, 0.0], [0.5, 0.01], [1.0, 0.02]]}
+    test = {"default": [run], "rtile": [{**run, "prediction_map": [[0.0, -0.5], [1.25, 0.0]]}]}
+    return json.dumps({"test1": [], "test3": test, "test4": test, "summary": {}}).encode()
+
+
+def _pu_names() -> tuple[dict, tuple, tuple]:
+    from ..repro.pu import ABLATIONS, CLASSIFIERS, EXPERIMENTS
+
+    return EXPERIMENTS, tuple(CLASSIFIERS), tuple(ABLATIONS)
+
+
+def valid_pu_results_bytes() -> bytes:
+    """A small ``results.json`` of ``reproduce pu`` (an undefined precision stored as "nan")."""
+    experiments, classifiers, ablations = _pu_names()
+    m = {"tp": 3, "fp": 0, "tn": 4, "fn": 1, "precision": "nan", "recall": 0.75, "specificity": 1.0}
+    exp = {robot: {"train": train, "tests": [t[0] for t in tests],
+                   "results": {f"{c}/{a}": {"tracks": {t[0]: m for t in tests}, "combined": m}
+                               for c in classifiers for a in ablations}}
+           for robot, (train, tests) in experiments.items()}
+    return json.dumps({"experiments": exp, "tracks": {}, "manifest": {"seed": 0}}).encode()
+
+
+def valid_pu_paper_bytes() -> bytes:
+    """A ``paper_numbers.json`` of the PU reproduction: Table I."""
+    _, classifiers, ablations = _pu_names()
+    return json.dumps({"table1": {c: {m: {a: 0.9 for a in ablations} for m in ("precision", "recall", "specificity")}
+                                  for c in classifiers}}).encode()
+
+
+def valid_pu_maps_bytes() -> bytes:
+    """A small ``maps.npz`` of the PU reproduction (one drawn track of 3 cells)."""
+    from ..repro.pu import FIGURE_TRACKS
+
+    r = FIGURE_TRACKS[0]
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{f"{r}_ij": np.array([[0, 0], [0, 1], [1, 1]]), f"{r}_truth": np.array([1, 0, 1], bool),
+                                f"{r}_labelled": np.array([1, 0, 0], bool), f"{r}_PNB": np.array([0.9, 0.1, 0.7]),
+                                f"{r}_POS": np.array([0.8, 0.2, 0.6]), f"{r}_aerial": np.zeros((2, 2, 3), np.uint8)})
+    return buf.getvalue()
+
+
+def valid_unit_bytes() -> bytes:
+    """A checkpoint unit of an interrupted reproduction (``repro/checkpoint.py``)."""
+    from ..repro.checkpoint import Checkpoint
+
+    with tempfile.TemporaryDirectory() as tmp:
+        ck = Checkpoint(tmp, "fuzz", {})
+        ck.save("u", {"runs": [{"rmse": 0.25, "run": 3}]}, {"ij": np.arange(6).reshape(3, 2)})
+        return ck.path("u").read_bytes()
+
+
 @dataclass(frozen=True)
 class FuzzTarget:
     """One loader to fuzz: ``loader`` is ``"module:function"``, ``valid()`` the bytes of a valid file."""
@@ -205,4 +269,10 @@ TARGETS: list[FuzzTarget] = [
     FuzzTarget("results", "convexterrain.data.results:load_results", valid_results_bytes, ".json"),
     FuzzTarget("model", "convexterrain.model_io:load_model", valid_model_bytes, ".npz"),
     FuzzTarget("labels", "convexterrain.ingest.labels:read_labels", valid_labels_bytes, ".csv"),
+    FuzzTarget("study", "convexterrain.verification.study:read_csv", valid_study_bytes, ".csv"),
+    FuzzTarget("rtile_results", "convexterrain.repro.rtile:read_results", valid_rtile_results_bytes, ".json"),
+    FuzzTarget("pu_results", "convexterrain.repro.pu:read_results", valid_pu_results_bytes, ".json"),
+    FuzzTarget("pu_paper", "convexterrain.repro.pu:read_paper_numbers", valid_pu_paper_bytes, ".json"),
+    FuzzTarget("pu_maps", "convexterrain.repro.pu:read_maps", valid_pu_maps_bytes, ".npz"),
+    FuzzTarget("checkpoint_unit", "convexterrain.repro.checkpoint:load_unit", valid_unit_bytes, ".npz"),
 ]

@@ -29,7 +29,6 @@ import json
 import re
 import shutil
 import sys
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -37,7 +36,7 @@ import numpy as np
 
 from .. import __version__
 from .._io import atomic_write
-from ..data.results import load_results
+from ..data.results import load_npz, load_results
 from ..errors import DataError
 
 FORMAT = "convexterrain.checkpoint/1"
@@ -187,23 +186,10 @@ def load_unit(path: str | Path, key: str | None = None) -> tuple[object, dict[st
     """Read a unit file written by :meth:`Checkpoint.save`; any damage is a :class:`DataError` naming the file."""
     path = Path(path)
     hint = "; rerun with --fresh to discard the checkpoint"
-    if not path.is_file():
-        raise DataError(f"no checkpoint unit at {path}")
     try:
-        if path.stat().st_size > MAX_UNIT_BYTES:
-            raise DataError(f"{path} is larger than {MAX_UNIT_BYTES} bytes: not a checkpoint unit{hint}")
-        with zipfile.ZipFile(path) as z:  # sizes from the central directory, before anything is inflated
-            if sum(i.file_size for i in z.infolist()) > MAX_UNIT_BYTES:
-                raise DataError(f"{path} expands beyond {MAX_UNIT_BYTES} bytes{hint}")
-        with np.load(path, allow_pickle=False) as npz:
-            members = {name: npz[name] for name in npz.files}
-    except DataError:
-        raise
-    except Exception as exc:  # zipfile, numpy's format parser and the OS raise many types for damaged files
-        raise DataError(f"cannot read checkpoint unit {path}: {type(exc).__name__}: {exc}{hint}") from None
-    for name, a in members.items():  # np.load returns the raw bytes of a member that is no .npy file
-        if not isinstance(a, np.ndarray) or a.dtype.kind not in "biuf":
-            raise DataError(f"{path}: member {name!r} is not a numeric array ({getattr(a, 'dtype', type(a))}){hint}")
+        members = load_npz(path, max_bytes=MAX_UNIT_BYTES)
+    except DataError as exc:
+        raise DataError(f"checkpoint unit: {exc}{hint}") from None
     raw = members.pop("value", None)
     if raw is None or raw.dtype != np.uint8 or raw.ndim != 1:
         raise DataError(f"{path} has no 'value' member of uint8 bytes: not a checkpoint unit{hint}")

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import subprocess
 import time
 from pathlib import Path
@@ -28,6 +27,8 @@ from tqdm import tqdm
 
 from .._io import atomic_write
 from ..baselines import pu
+from ..data.results import load_npz, load_results
+from ..errors import DataError
 from ..features.lidar_cells import ABLATIONS, LocalMap, Vocabulary
 from ..metrics import precision_recall_specificity, traversability_counts
 from ..sim.lidar import Lidar
@@ -245,6 +246,72 @@ def table1_markdown(results: dict, paper: dict | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Largest extent (cells per axis) of a drawn local map: d_M = 20 m at 0.5 m cells spans ~100.
+MAX_MAP_CELLS = 4096
+
+
+def _at(obj: object, *keys: str) -> object:
+    # obj[k1][k2]..., or None where a key is missing or a level is not an object.
+    for k in keys:
+        obj = obj.get(k) if isinstance(obj, dict) else None
+    return obj
+
+
+def _number(v: object, undefined: bool = False) -> bool:
+    # A JSON number; with ``undefined``, also how the writer stores 0/0 and infinities.
+    return (undefined and (v is None or v in ("nan", "inf", "-inf"))) or \
+        (isinstance(v, int | float) and not isinstance(v, bool))
+
+
+def read_results(path: str | Path) -> dict:
+    """A ``results.json`` of this reproduction, checked for everything the tables and figures read.
+
+    Raises
+    ------
+    DataError
+        Not strict JSON (:func:`~convexterrain.data.results.load_results`), or a missing or
+        non-numeric measure of a robot, classifier, feature set and track (an undefined
+        ratio, written as "nan", is allowed); names the file.
+    """
+    res = load_results(path, require=("experiments",))
+    for robot, (_, tests) in EXPERIMENTS.items():
+        for key in (f"{c}/{a}" for c in CLASSIFIERS for a in ABLATIONS):
+            entry = _at(res, "experiments", robot, "results", key)
+            parts = [_at(entry, "combined")] + [_at(entry, "tracks", t[0]) for t in tests]
+            if not all(isinstance(m, dict) and all(_number(m.get(k, ""), undefined=True)
+                                                   for k in ("precision", "recall", "specificity")) for m in parts):
+                raise DataError(f"{path}: the measures of {robot} {key} are missing or not numbers")
+    return res
+
+
+def read_paper_numbers(path: str | Path) -> dict:
+    """The paper's numbers (``paper_repro/pu/paper_numbers.json``), checked: a number per cell of Table I."""
+    paper = load_results(path, require=("table1",))
+    if not all(_number(_at(paper, "table1", c, m, a)) for c in CLASSIFIERS
+               for m in ("precision", "recall", "specificity") for a in ABLATIONS):
+        raise DataError(f"{path}: table1 must hold a number per classifier, measure and feature set")
+    return paper
+
+
+def read_maps(path: str | Path) -> dict[str, np.ndarray]:
+    """The maps of Figs. 4–5 (``maps.npz``), checked: per drawn track, cells ``_ij`` (n, 2) of at
+    most :data:`MAX_MAP_CELLS` per axis, ``_truth``, ``_PNB``, ``_POS`` (n,) numbers, ``_aerial`` (h, w, 3)."""
+    maps = load_npz(path)
+    for route in FIGURE_TRACKS:
+        if f"{route}_ij" not in maps:
+            continue
+        got = {k: maps.get(f"{route}_{k}") for k in ("ij", "aerial", "truth", "PNB", "POS")}
+        if any(a is None for a in got.values()):
+            raise DataError(f"{path}: track {route} needs the arrays ij, aerial, truth, PNB, POS")
+        ij, n = got["ij"], len(got["ij"])
+        if ij.ndim != 2 or ij.shape[1] != 2 or n == 0 or ij.dtype.kind not in "iu" \
+                or np.any(np.ptp(ij, axis=0) >= MAX_MAP_CELLS) or got["aerial"].ndim != 3 \
+                or got["aerial"].shape[2] != 3 or any(got[k].shape != (n,) for k in ("truth", "PNB", "POS")):
+            raise DataError(f"{path}: the arrays of track {route} have inconsistent shapes or a map wider than "
+                            f"{MAX_MAP_CELLS} cells")
+    return maps
+
+
 def draw_figures(out: Path) -> list[Path]:
     """Draw Fig. 6, Table I and the maps from ``results.json`` and ``maps.npz`` in ``out``."""
     import matplotlib
@@ -252,8 +319,8 @@ def draw_figures(out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    results = json.loads((out / "results.json").read_text())
-    paper = json.loads(PAPER_NUMBERS.read_text()) if PAPER_NUMBERS.exists() else None
+    results = read_results(out / "results.json")
+    paper = read_paper_numbers(PAPER_NUMBERS) if PAPER_NUMBERS.exists() else None
     written = [write_text_atomic(out / "table1.md", table1_markdown(results, paper))]
     res = results["experiments"]["robot1"]["results"]
     tracks = ["forest", "campus", "combined"]
@@ -278,7 +345,7 @@ def draw_figures(out: Path) -> list[Path]:
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     written.append(_save(fig, out / "fig6.png", plt))
 
-    maps = np.load(out / "maps.npz", allow_pickle=False)
+    maps = read_maps(out / "maps.npz")
     for route, fname, title in (("robot1_forest", "fig4_forest_robot1.png", "Fig. 4 (simulated): forest, Robot1"),
                                 ("robot2_campus", "fig5_campus_robot2.png", "Fig. 5 (simulated): campus, Robot2")):
         if f"{route}_ij" not in maps:

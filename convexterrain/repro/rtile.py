@@ -26,6 +26,8 @@ import numpy as np
 from tqdm import tqdm
 
 from .._io import atomic_write
+from ..data.results import load_results
+from ..errors import DataError
 from ..features.rover import angular_acceleration
 from ..planning.costs import EPSILON, LAMBDA_LE, RunningMidrange
 from ..report import format_table
@@ -250,6 +252,44 @@ def tables_text(res: dict, summary: dict) -> str:
     return "\n".join(out)
 
 
+#: Largest prediction map read back (cells per axis); the test areas span a few hundred.
+MAX_MAP_CELLS = 4096
+
+
+def read_results(path: str | Path) -> dict:
+    """A ``results.json`` of this reproduction, checked for what the figures read: for Tests 3
+    and 4, each run's path of finite (x, y) points, and a finite 2-D prediction map of at most
+    :data:`MAX_MAP_CELLS` cells per axis for the last RTILE run.
+
+    Raises
+    ------
+    DataError
+        Not strict JSON (:func:`~convexterrain.data.results.load_results`) or not those
+        arrays; names the file.
+    """
+    res = load_results(path, require=("test1", "test3", "test4"))
+
+    def finite_2d(obj: object, what: str, columns: int | None) -> None:
+        # A path has 2 columns; a map (columns None) is at most MAX_MAP_CELLS on each axis.
+        try:
+            a = np.asarray(obj, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            a = np.empty(0)
+        if a.ndim != 2 or a.size == 0 or not np.isfinite(a).all() or \
+                (a.shape[1] != columns if columns else max(a.shape) > MAX_MAP_CELLS):
+            raise DataError(f"{path}: {what} is not a finite 2-D array of the expected shape")
+
+    for test in ("test3", "test4"):
+        runs = {kind: res[test].get(kind) if isinstance(res[test], dict) else None for kind in ("default", "rtile")}
+        if not all(isinstance(r, list) and r and all(isinstance(x, dict) for x in r) for r in runs.values()):
+            raise DataError(f"{path}: {test} must hold lists of default and rtile runs")
+        for kind, rs in runs.items():
+            for i, r in enumerate(rs):
+                finite_2d(r.get("path"), f"{test} {kind} run {i} path", 2)
+        finite_2d(runs["rtile"][-1].get("prediction_map"), f"{test} rtile prediction map", None)
+    return res
+
+
 def draw_figures(results_path: Path, out: Path) -> list[Path]:
     """Figs. 18–21 from the saved results file: the paths, and the final prediction maps."""
     import matplotlib
@@ -260,7 +300,7 @@ def draw_figures(results_path: Path, out: Path) -> list[Path]:
 
     from .rtile_agent import CELL_SIZE
 
-    res = json.loads(Path(results_path).read_text())
+    res = read_results(results_path)
     written = []
     for test, patches, area, fig_paths, fig_map in (
         ("test3", TEST3_PATCHES, TEST3_AREA, "fig18_test3_paths.png", "fig19_test3_prediction_map.png"),

@@ -44,6 +44,7 @@ from tqdm import tqdm
 from .. import features
 from .._io import atomic_write
 from ..data import TerrainDataset
+from ..data.results import load_results
 from ..estimators import TRAL
 from ..metrics import per_run_scores
 from ..sim.run import simulate_run
@@ -270,7 +271,7 @@ def finish(out: Path) -> list[dict]:
     """Tables, figures and claims from the saved files (also what ``--from-results`` runs)."""
     tables = write_tables(out)
     draw_all(out)
-    timing = json.loads((out / "timing.json").read_text()) if (out / "timing.json").exists() else {}
+    timing = load_results(out / "timing.json") if (out / "timing.json").exists() else {}
     claims = ordering_claims(tables)
     stab = stability_claim(out)
     claims += ([stab] if stab else []) + fig6_claims(out) + timing_claims(timing) + [naming_note()]

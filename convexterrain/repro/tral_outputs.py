@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_write
+from ..data.results import load_csv
 from ..plots import importance_bars
 from .tral_paper import METHODS, PAPER_LABELS, TABLE_NAMES, TABLES
 
@@ -36,8 +37,7 @@ def write_csv(path: Path, rows: list[dict]) -> Path:
 
 
 def read_csv(path: Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    return load_csv(path)  # strict: a damaged file is a DataError naming it
 
 
 def paper_rows() -> list[dict]:

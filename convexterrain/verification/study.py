@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from .._io import atomic_write
+from ..data.results import load_csv
+from ..errors import DataError
 from ..tral.problem import TRALProblem
 from .certificates import DEFAULT_RTOL
 from .crosscheck import run_solver
@@ -96,13 +98,28 @@ def write_csv(rows: Sequence[dict], path: str | Path) -> Path:
 
 
 def read_csv(path: str | Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    for r in rows:
-        for k in ("lam1", "lam2", "time", "objective", "gap"):
-            r[k] = float(r[k])
-        r["iteration"] = int(r["iteration"])
-        r["increase"] = int(r["increase"])
+    """The rows of a study CSV written by :func:`write_csv`, numbers parsed.
+
+    Raises
+    ------
+    DataError
+        Not a CSV table with the columns :data:`COLUMNS` (:func:`~convexterrain.data.results.load_csv`),
+        or a value that is not what its column holds: a number for ``lam1, lam2, time,
+        objective, gap`` (``nan``/``inf`` allowed, as written), a non-negative integer for
+        ``iteration``, 0 or 1 for ``increase``; the message names the file, line and column.
+    """
+    rows = load_csv(path, require=COLUMNS)
+    for line, r in enumerate(rows, start=2):
+        try:
+            for k in ("lam1", "lam2", "time", "objective", "gap"):
+                r[k] = float(r[k])
+            for k in ("iteration", "increase"):
+                r[k] = int(r[k])
+        except ValueError:
+            raise DataError(f"{path}, line {line}: column {k} holds {r[k]!r}, not a number") from None
+        if r["iteration"] < 0 or r["increase"] not in (0, 1):
+            raise DataError(f"{path}, line {line}: iteration must be >= 0 and increase 0 or 1, got "
+                            f"{r['iteration']}, {r['increase']}")
     return rows
 
 
@@ -119,6 +136,8 @@ def plot_from_csv(csv_path: str | Path, png_path: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     rows = read_csv(csv_path)
+    if not rows:
+        raise DataError(f"{csv_path}: no study rows to draw")
     problems = list(dict.fromkeys(r["problem"] for r in rows))
     fig, axes = plt.subplots(2, len(problems), figsize=(5.2 * len(problems), 7.5), squeeze=False)
     for col, prob in enumerate(problems):
