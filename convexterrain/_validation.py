@@ -45,6 +45,33 @@ def as_float_matrix(a: object, name: str, *, ndim: int = 2, allow_1d: bool = Fal
     return np.ascontiguousarray(arr)
 
 
+def as_real_array(a: object, name: str, *, ndim: int | None = None, allow_nan: bool = False,
+                  allow_inf: bool = False) -> np.ndarray:
+    """``a`` as a float64 array of real numbers, by the rule of :func:`check_numeric_dtype`.
+
+    For the inputs of the baselines and planners, where NaN or ±inf can carry a meaning
+    (an unknown cell, an obstacle): each is refused unless the caller allows it. ``None``
+    is refused (``np.asarray(None, float)`` would silently be NaN); ``ndim`` is checked
+    when given (0 for a scalar).
+    """
+    if a is None:
+        raise DataError(f"{name} is None; expected {'a number' if ndim == 0 else 'an array of numbers'}")
+    if isinstance(a, bool | np.bool_):
+        raise DataError(f"{name} must be a number, got the boolean {a!r}")
+    check_numeric_dtype(a, name)
+    try:
+        arr = np.asarray(a, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise DataError(f"{name} must be numeric: {exc}") from None
+    if ndim is not None and arr.ndim != ndim:
+        raise DataError(f"{name} must be {'a scalar' if ndim == 0 else f'{ndim}-D'}, got shape {arr.shape}")
+    if not allow_nan and np.isnan(arr).any():
+        raise DataError(f"{name} contains {int(np.isnan(arr).sum())} NaN value(s)")
+    if not allow_inf and np.isinf(arr).any():
+        raise DataError(f"{name} contains {int(np.isinf(arr).sum())} infinite value(s)")
+    return arr
+
+
 def check_numeric_dtype(a: object, name: str) -> None:
     """Refuse arrays that are not real numbers: strings, bytes, complex, dates, records.
 

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float_matrix, check_modality_sizes, check_rows
+from .._validation import as_float_matrix, check_modality_sizes, check_rows, encode_labels
 from ..errors import DataError
 
 
@@ -18,19 +18,17 @@ def check_fit_inputs(
     Returns
     -------
     X : (n, d) float.  Y : (n, r) float.
-    classes : (c,) the distinct terrain labels, sorted.  codes : (n,) labels as 0..c-1.
+    classes : (c,) the distinct terrain labels, sorted (any kind ``encode_labels`` accepts).
+    codes : (n,) labels as 0..c-1.
     sizes : modality sizes (one modality of size d when ``modality_sizes`` is None).
     """
     X = as_float_matrix(X, "X")
     n, d = X.shape
     Y = as_float_matrix(Y, "Y", allow_1d=True)
     check_rows(Y, n, "Y")
-    t = np.asarray(terrain)
-    if t.ndim != 1 or t.shape[0] != n:
-        raise DataError(f"terrain must be (n,) = ({n},) integer labels, got shape {t.shape}")
-    if t.dtype.kind not in "iu":
-        raise DataError(f"terrain labels must be integers, got dtype {t.dtype}")
-    classes, codes = np.unique(t, return_inverse=True)
+    # One label rule for every estimator, scikit-learn's (as TRAL): integers, booleans,
+    # strings or whole-number floats, mapped to the sorted classes.
+    classes, codes = encode_labels(terrain, n, "terrain")
     if classes.size < 2:
         raise DataError("terrain has a single class; a terrain classifier needs at least two terrain types")
     sizes = (d,) if modality_sizes is None else check_modality_sizes(modality_sizes, d)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from .._validation import as_real_array
 from ..errors import DataError
 
 #: ε of Eq. (27), "0.05 is used during our experiments".
@@ -32,7 +33,8 @@ class RunningMidrange:
         self.hi = -np.inf
 
     def update(self, values) -> None:
-        v = np.asarray(values, dtype=float).ravel()
+        # Non-finite values (unknown cells, failed measurements) are not experiences: skipped.
+        v = as_real_array(values, "RTI values", allow_nan=True, allow_inf=True).ravel()
         v = v[np.isfinite(v)]
         if v.size:
             self.lo = min(self.lo, float(v.min()))
@@ -58,7 +60,9 @@ def predicted_cost(m_pred, m_mid: float, *, eps: float = EPSILON, good: str = "l
     """
     if good not in ("low", "high"):
         raise DataError(f"good must be 'low' or 'high', got {good!r}")
-    m = np.asarray(m_pred, dtype=float)
+    m = as_real_array(m_pred, "m_pred", allow_nan=True)  # NaN: an unknown cell
+    m_mid = float(as_real_array(m_mid, "m_mid", ndim=0, allow_nan=True))  # NaN: nothing experienced yet
+    _positive(eps, "eps")
     sign = 1.0 if good == "low" else -1.0
     with np.errstate(invalid="ignore"):
         rp = np.where(m < m_mid, sign * eps, np.where(m > m_mid, -sign * eps, 0.0))
@@ -67,7 +71,9 @@ def predicted_cost(m_pred, m_mid: float, *, eps: float = EPSILON, good: str = "l
 
 def to_planning_grid(grid_l: np.ndarray, lambda_le: int = LAMBDA_LE) -> np.ndarray:
     """Each cell of G_l becomes λ_le × λ_le cells of the aligned grid G_e (Sec. 3.5.1)."""
-    return np.kron(np.asarray(grid_l, dtype=float), np.ones((lambda_le, lambda_le)))
+    if not (isinstance(lambda_le, int | np.integer) and lambda_le >= 1):
+        raise DataError(f"lambda_le must be a positive integer, got {lambda_le!r}")
+    return np.kron(as_real_array(grid_l, "grid_l", ndim=2, allow_nan=True), np.ones((lambda_le, lambda_le)))
 
 
 def process_prediction(rp: np.ndarray, known: np.ndarray, *, dilation_radius: float,
@@ -89,8 +95,14 @@ def process_prediction(rp: np.ndarray, known: np.ndarray, *, dilation_radius: fl
     lambda_le : int
         Size of the Gaussian filter, one G_l cell (σ = λ_le / 4, truncated at 2σ: 5 taps).
     """
-    rp = np.asarray(rp, dtype=float)
-    known = np.asarray(known, dtype=bool)
+    rp = as_real_array(rp, "rp", ndim=2)
+    known = np.asarray(known)
+    if known.dtype != bool:
+        raise DataError(f"known must be a boolean mask, got dtype {known.dtype}")
+    if not (np.isscalar(dilation_radius) and np.isfinite(dilation_radius) and 0 <= dilation_radius < 1e4):
+        raise DataError(f"dilation_radius must be a finite number of cells >= 0, got {dilation_radius!r}")
+    if not (isinstance(lambda_le, int | np.integer) and lambda_le >= 1):
+        raise DataError(f"lambda_le must be a positive integer, got {lambda_le!r}")
     if rp.shape != known.shape:
         raise DataError(f"rp {rp.shape} and known {known.shape} must have the same shape")
     rad = int(np.floor(dilation_radius))
@@ -109,4 +121,10 @@ def speed_to_cost(r: np.ndarray, r_min: float = EPSILON) -> np.ndarray:
     Every cell is traversable in the RTILE tests (T = 1 in Eq. 15, Sec. 3.1), so r is kept
     at or above one increment ε rather than reaching 0, which would make it an obstacle.
     """
-    return 1.0 / np.clip(np.asarray(r, dtype=float), r_min, 1.0)
+    _positive(r_min, "r_min")
+    return 1.0 / np.clip(as_real_array(r, "r"), r_min, 1.0)
+
+
+def _positive(v: object, name: str) -> None:
+    if isinstance(v, bool) or not (np.isscalar(v) and np.isreal(v) and np.isfinite(v) and v > 0):
+        raise DataError(f"{name} must be a finite number > 0, got {v!r}")

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import as_real_array
 from ..errors import DataError
 
 
@@ -39,7 +40,7 @@ class PathFollower:
 
     def set_trace(self, trace_xy) -> None:
         """Replace the trace (after replanning); following restarts at its first waypoint."""
-        tr = np.asarray(trace_xy, dtype=float)
+        tr = as_real_array(trace_xy, "trace", allow_nan=True, allow_inf=True)
         if tr.ndim != 2 or tr.shape[1] != 2 or len(tr) < 1 or not np.isfinite(tr).all():
             raise DataError(f"trace must be a finite (n, 2) array of waypoints, got shape {tr.shape}")
         self.trace = tr
@@ -48,6 +49,7 @@ class PathFollower:
     def command(self, x: float, y: float, theta: float) -> tuple[float, float]:
         """(v_trans [m/s], v_rot [rad/s]) for the pose (x, y, θ), Eqs. (16)–(18)."""
         g = self.gains
+        x, y, theta = (float(as_real_array(v, n, ndim=0)) for v, n in ((x, "x"), (y, "y"), (theta, "theta")))
         pos = np.array([x, y])
         while self.i < len(self.trace) - 1 and np.hypot(*(self.trace[self.i] - pos)) <= g.delta2:
             self.i += 1  # Eq. (18)
@@ -66,5 +68,7 @@ def virtual_wheel(v_trans: float, v_rot: float, d_l: float = 0.648) -> tuple[flo
     The simulated rover (:mod:`convexterrain.sim.rover`) moves as the differential robot
     the controller assumes, so this conversion is the interface to the real CRAB motors.
     """
+    v_trans, v_rot, d_l = (float(as_real_array(v, n, ndim=0)) for v, n in
+                           ((v_trans, "v_trans"), (v_rot, "v_rot"), (d_l, "d_l")))
     eta = float(np.arctan2(v_rot * d_l / 2, v_trans))
     return eta, float(v_trans / np.cos(eta))  # v_trans = 0 gives η = ±π/2 and ω_v = 0

@@ -34,13 +34,14 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
+from .._validation import as_real_array
 from ..errors import DataError
 
 _SQRT2 = float(np.sqrt(2.0))
 
 
 def _check_cost(cost) -> np.ndarray:
-    cost = np.asarray(cost, dtype=float)
+    cost = as_real_array(cost, "cost", allow_nan=True, allow_inf=True)  # NaN gets its own message below
     if cost.ndim != 2 or min(cost.shape) < 1:
         raise DataError(f"cost must be a non-empty 2-D grid (H, W), got shape {cost.shape}")
     if np.isnan(cost).any():
@@ -57,7 +58,11 @@ def _check_cell(cell, shape: tuple[int, int], what: str) -> tuple[int, int]:
         r, c = cell
     except (TypeError, ValueError):
         raise DataError(f"{what} must be a (row, col) pair, got {cell!r}") from None
-    if float(r) != int(r) or float(c) != int(c):
+    try:
+        integral = float(r) == int(r) and float(c) == int(c)
+    except (TypeError, ValueError, OverflowError):  # strings, NaN, inf
+        integral = False
+    if isinstance(r, bool | np.bool_) or isinstance(c, bool | np.bool_) or not integral:
         raise DataError(f"{what} must be integer cell indices, got {cell!r}")
     r, c = int(r), int(c)
     if not (0 <= r < shape[0] and 0 <= c < shape[1]):

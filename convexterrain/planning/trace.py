@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import as_real_array
 from ..errors import DataError
 
 
@@ -67,10 +68,16 @@ def trace(T, start, *, step: float = 0.5, goal_radius: float = 1.0, max_steps: i
     move to the centre of the lowest of the 8 neighbours of the current cell, which always
     decreases T since the navigation function has no local minimum besides the goal.
     """
-    T = np.asarray(T, dtype=float)
-    if T.ndim != 2:
-        raise DataError(f"T must be a 2-D navigation function, got shape {T.shape}")
-    p = np.asarray(start, dtype=float)
+    T = as_real_array(T, "T", ndim=2, allow_inf=True)  # inf: unreachable cells
+    if T.size == 0 or (T < 0).any():
+        raise DataError(f"T must be a non-empty navigation function (values >= 0), got shape {T.shape}")
+    step, goal_radius = float(as_real_array(step, "step", ndim=0)), float(as_real_array(goal_radius, "goal_radius",
+                                                                                           ndim=0))
+    if step <= 0 or goal_radius < 0:
+        raise DataError(f"step must be > 0 and goal_radius >= 0, got {step!r}, {goal_radius!r}")
+    if max_steps is not None and not (isinstance(max_steps, int | np.integer) and max_steps >= 1):
+        raise DataError(f"max_steps must be a positive integer or None, got {max_steps!r}")
+    p = as_real_array(start, "start", allow_nan=True, allow_inf=True)
     if p.shape != (2,) or not np.isfinite(p).all():
         raise DataError(f"start must be a finite (row, col) pair, got {start!r}")
     h, w = T.shape

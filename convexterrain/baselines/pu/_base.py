@@ -19,6 +19,13 @@ class PUClassifier(ClassifierMixin, BaseEstimator):
     """
 
     def _check_params(self) -> None:
+        for name in ("prior", "alpha"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (np.isscalar(v) and np.isreal(v) and not isinstance(v, str)):
+                raise DataError(f"{name} must be a number in (0, 1), got {v!r}")
+        if self.n_words is not None and (isinstance(self.n_words, bool)
+                                         or not isinstance(self.n_words, int | np.integer)):
+            raise DataError(f"n_words = |V| must be a positive integer or None, got {self.n_words!r}")
         if not 0 < self.prior < 1:
             raise DataError(f"prior = P(trav) must be in (0, 1), got {self.prior}")
         if not 0 < self.alpha < 1:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._validation import check_numeric_dtype
 from ...errors import DataError
 
 
@@ -15,7 +16,13 @@ def check_words(words: object, n_words: int | None = None) -> np.ndarray:
     DataError
         Not 2-D, not integers, a value below −1, or a word outside the vocabulary.
     """
-    w = np.asarray(words)
+    check_numeric_dtype(words, "words")
+    try:
+        w = np.asarray(words)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise DataError(f"words must be a (n_cells, n_obs) array of word indices: {exc}") from None
+    if w.dtype.kind == "O":
+        raise DataError("words must be an integer array, got an object array")
     if w.ndim == 1:
         w = w[:, None]
     if w.ndim != 2 or w.shape[0] == 0:
@@ -34,7 +41,13 @@ def check_words(words: object, n_words: int | None = None) -> np.ndarray:
 
 def check_labelled(labelled: object, n_cells: int) -> np.ndarray:
     """``labelled`` as a bool ``(n_cells,)`` array."""
-    y = np.asarray(labelled)
+    check_numeric_dtype(labelled, "labelled")
+    try:
+        y = np.asarray(labelled)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"labelled must be a (n_cells,) array of booleans: {exc}") from None
+    if y.dtype.kind == "O":
+        raise DataError("labelled must be booleans, got an object array")
     if y.shape != (n_cells,):
         raise DataError(f"labelled must have shape ({n_cells},) (one flag per cell), got {y.shape}")
     if y.dtype != bool:

@@ -61,6 +61,10 @@ class RTILE:
         subspace missing from the batch gets label -1 for these samples. Returns the labels
         given to the batch.
         """
+        if not isinstance(samples, Mapping):
+            raise DataError(f"samples must map subspace names to feature arrays, got {type(samples).__name__}")
+        samples = {name: self.subspaces[name].check(F) if name in self.subspaces else F
+                   for name, F in samples.items()}
         ns = {name: len(np.atleast_1d(np.asarray(F))) for name, F in samples.items()}
         unknown = set(samples) - set(self.subspaces)
         if unknown:

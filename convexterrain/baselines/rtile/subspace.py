@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..._validation import as_real_array
 from ...errors import DataError
 
 
@@ -116,7 +117,7 @@ class Subspace:
         return (self.min_std * (self.bounds[:, 1] - self.bounds[:, 0])) ** 2
 
     def check(self, F) -> np.ndarray:
-        F = np.asarray(F, dtype=float)
+        F = as_real_array(F, f"subspace {self.name!r} features", allow_nan=True, allow_inf=True)
         if F.ndim == 1 and self.dim == 1:
             F = F[:, None]
         if F.ndim != 2 or F.shape[1] != self.dim:
