@@ -99,13 +99,27 @@ def section_metrics(rover: Rover, lo: int, hi: int) -> tuple[float, float]:
     return m_soft, m_dist
 
 
+#: Roles of the random streams of a test (the last entry of a :func:`stream` key; never 0).
+WORLD, PRIOR, ROVER = 1, 2, 3
+
+
+def stream(seed: int, *key: int) -> np.random.SeedSequence:
+    """The seed of one random stream: the base seed and the stream's key (test, repetition or
+    run, role), hashed by ``SeedSequence``, so no two seeds, tests, repetitions or roles share
+    a stream. Integer offsets did: with ``seed + 7 rep``, seed 0's repetition 1 had the sensor
+    noise of seed 7's repetition 0."""
+    if not (isinstance(seed, int | np.integer) and seed >= 0):
+        raise DataError(f"seed must be a non-negative integer, got {seed!r}")
+    return np.random.SeedSequence([int(seed), *key])
+
+
 # -- Test 1 ---------------------------------------------------------------------------------
 def run_test1(sequence: str, seed: int) -> dict:
     model = make_model()
     origin = []  # run letter of every learned sample
     for k, letter in enumerate(sequence):
-        world = RoverWorld(TEST1_RUNS[letter], seed=seed + 101 * (ord(letter) - 64))
-        rover = Rover(world, (0.0, Y_TEST1, 0.0), seed=seed + 1000 * k + ord(letter), noise=INDOOR)
+        world = RoverWorld(TEST1_RUNS[letter], seed=stream(seed, 1, ord(letter), WORLD))
+        rover = Rover(world, (0.0, Y_TEST1, 0.0), seed=stream(seed, 1, k, ord(letter), ROVER), noise=INDOOR)
         agent = Agent(model, rover)
         agent.go_to((5.0, Y_TEST1), speed=0.10)
         lab = agent.learn()
@@ -150,31 +164,31 @@ def start_pose(rep: int, seed: int) -> tuple[float, float, float]:
 
 
 def run_test3(rep: int, seed: int, rtile: bool, inference: str = "peaked") -> dict:
-    world = RoverWorld("concrete", TEST3_PATCHES, seed=seed + 3)
+    world = RoverWorld("concrete", TEST3_PATCHES, seed=stream(seed, 3, 0, WORLD))  # one room for every repetition
     model = make_model()
     # M^m of Eq. (28) runs over all RTI experienced since the beginning of the test, the prior
     # drive (Test 3) or the learning part (Test 4) included.
     midrange = RunningMidrange()
     if rtile:  # the prior: a few metres on concrete
-        prior = Agent(model, Rover(world, (*TEST3_PRIOR[0], 0.0), seed=seed + 7 * rep + 1, noise=INDOOR),
+        prior = Agent(model, Rover(world, (*TEST3_PRIOR[0], 0.0), seed=stream(seed, 3, rep, PRIOR), noise=INDOOR),
                       midrange=midrange)
         prior.go_to(TEST3_PRIOR[1], speed=0.06)
         prior.learn()
-    rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 2, noise=INDOOR)
+    rover = Rover(world, start_pose(rep, seed), seed=stream(seed, 3, rep, ROVER), noise=INDOOR)
     agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile, midrange=midrange, inference=inference)
     sections = _drive(agent, TEST3_WAYPOINTS, 0.06, learn=rtile)
     return _result(agent, sections)
 
 
 def run_test4(rep: int, seed: int, rtile: bool, inference: str = "peaked") -> dict:
-    world = RoverWorld("asphalt", TEST4_PATCHES, seed=seed + 4)
+    world = RoverWorld("asphalt", TEST4_PATCHES, seed=stream(seed, 4, 0, WORLD))
     model = make_model()
     midrange = RunningMidrange()
     if rtile:  # part 1: learn asphalt and grass without a prior
-        part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=seed + 7 * rep + 3, noise=OUTDOOR),
+        part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=stream(seed, 4, rep, PRIOR), noise=OUTDOOR),
                       midrange=midrange)
         _drive(part1, TEST4_PART1, 0.06, learn=True)
-    rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 4, noise=OUTDOOR)
+    rover = Rover(world, start_pose(rep, seed), seed=stream(seed, 4, rep, ROVER), noise=OUTDOOR)
     agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile, midrange=midrange, inference=inference)
     sections = _drive(agent, [TEST4_GOAL], 0.06, learn=rtile)
     return _result(agent, sections)

@@ -121,13 +121,13 @@ class Rover:
     ----------
     world : RoverWorld
     pose : (x, y, θ)
-    seed : int
+    seed : int or SeedSequence
         Seed of the sensor noise and of the illumination.
     dt : float
         Sampling period of the IMU and suspension sensors (50 Hz).
     """
 
-    def __init__(self, world: RoverWorld, pose, *, seed: int = 0, dt: float = 0.02,
+    def __init__(self, world: RoverWorld, pose, *, seed: int | np.random.SeedSequence = 0, dt: float = 0.02,
                  geometry: RoverGeometry | None = None, camera: CameraModel | None = None,
                  noise: SensorNoise | None = None):
         self.world = world

@@ -95,11 +95,11 @@ class RoverWorld:
     background : str or RoverTerrain
     patches : list of (terrain, (x0, x1, y0, y1))
         Axis-aligned rectangles in metres; later patches cover earlier ones.
-    seed : int
+    seed : int or SeedSequence
         Seed of the ground's texture and asperities.
     """
 
-    def __init__(self, background, patches=(), seed: int = 0):
+    def __init__(self, background, patches=(), seed: int | np.random.SeedSequence = 0):
         self.terrains: list[RoverTerrain] = []
         self._bg = self._add(background)
         self._patches = []

@@ -109,3 +109,98 @@ def test_conic_solver_is_reproducible_within_its_tolerance():
     # Documented guarantee: within the conic solver's tolerance (1e-8 gap), not bit for bit.
     assert a.objective_ == pytest.approx(b.objective_, rel=1e-8)
     assert np.allclose(a.V_ @ a.U_, b.V_ @ b.U_, rtol=1e-5, atol=1e-7)
+
+
+# ---------------------------------------------------------------- the RTILE rover and the PU lidar
+def _rover_run(world_seed: int, rover_seed: int) -> dict[str, np.ndarray]:
+    from convexterrain.sim.rover import Rover
+    from convexterrain.sim.rover_world import RoverWorld
+
+    world = RoverWorld("concrete", [("grass_carpet", (0.5, 2.0, -1.0, 1.0))], seed=world_seed)
+    rover = Rover(world, (0.0, 0.0, 0.0), seed=rover_seed)
+    rover.drive(0.1, 0.05, 3.0)
+    img, pts = rover.take_image()
+    return {**rover.streams.arrays(), "image": img, "ground": world.ground(pts[np.isfinite(pts[:, 0])][:500])[0]}
+
+
+def test_rover_world_and_rover_are_bit_for_bit_reproducible_and_seeds_matter():
+    a, b = _rover_run(1, 2), _rover_run(1, 2)
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    other_world, other_noise = _rover_run(3, 2), _rover_run(1, 4)
+    assert not np.array_equal(a["ground"], other_world["ground"])  # texture and asperities from the world seed
+    assert not np.array_equal(a["euler"], other_noise["euler"]) and not np.array_equal(a["image"], other_noise["image"])
+    assert np.array_equal(a["pose"], other_noise["pose"])  # the commanded drive itself has no noise
+
+
+def test_lidar_scenes_scans_and_tracks_are_bit_for_bit_reproducible_and_seeds_matter():
+    from dataclasses import fields
+
+    from convexterrain.sim.lidar import Lidar
+    from convexterrain.sim.lidar_robot import ROBOTS
+    from convexterrain.sim.lidar_track import record_track
+    from convexterrain.sim.lidar_worlds import campus_scene
+
+    s0, s0b, s1 = campus_scene(0, res=0.5), campus_scene(0, res=0.5), campus_scene(1, res=0.5)
+    layers = [f.name for f in fields(s0) if isinstance(getattr(s0, f.name), np.ndarray)]
+    assert layers and all(np.array_equal(getattr(s0, k), getattr(s0b, k)) for k in layers)
+    assert any(not np.array_equal(getattr(s0, k), getattr(s1, k)) for k in layers)
+    lidar = Lidar(n_beams=8, n_azimuth=64)
+    origin = np.array([5.0, 5.0, 1.0])
+    p, r = lidar.scan(s0, origin, np.random.default_rng(7))
+    q, t = lidar.scan(s0b, origin, np.random.default_rng(7))
+    u, _ = lidar.scan(s0, origin, np.random.default_rng(8))
+    assert np.array_equal(p, q) and np.array_equal(r, t) and len(p) > 0
+    assert not (p.shape == u.shape and np.array_equal(p, u))
+
+    def track(seed):
+        tr = record_track(s0, ROBOTS["robot1"], "robot1_train", lidar, max_length=1.5, seed=seed, cell=0.5)
+        return np.concatenate(tr.points), np.concatenate(tr.remission)
+
+    (pa, ra), (pb, rb), (pc, _) = track(3), track(3), track(4)
+    assert np.array_equal(pa, pb) and np.array_equal(ra, rb)
+    assert not (pa.shape == pc.shape and np.array_equal(pa, pc))
+
+
+def test_rtile_repetitions_differ():
+    # Same arguments, same results bit for bit: tests/reliability/test_resume.py compares two whole runs.
+    from convexterrain.repro.rtile import run_test3
+
+    a, other_rep = run_test3(0, 0, rtile=False), run_test3(1, 0, rtile=False)
+    assert a["path"] != other_rep["path"] and a["sections"] != other_rep["sections"]
+
+
+def test_rtile_streams_are_distinct_across_seeds_tests_repetitions_and_roles(monkeypatch):
+    """Every world and rover of the RTILE reproduction draws its own stream, for base seeds 0–9."""
+    from convexterrain.repro import rtile
+
+    class Seen(Exception):
+        pass
+
+    first_draws: dict[float, tuple] = {}
+
+    def record(kind, name, stop):
+        def make(*args, seed, **kw):
+            draw = float(np.random.default_rng(seed).random())
+            assert first_draws.setdefault(draw, (kind, name)) == (kind, name), f"{name} shares a stream"
+            if stop:
+                raise Seen
+            return real_world(*args, seed=seed, **kw)
+        return make
+
+    real_world = rtile.RoverWorld
+    for seed in range(10):
+        for rep in range(5):
+            for test, fn in (("test3", rtile.run_test3), ("test4", rtile.run_test4)):
+                for role, prior in (("prior", True), ("rover", False)):
+                    monkeypatch.setattr(rtile, "RoverWorld", record("world", (seed, test), stop=False))
+                    monkeypatch.setattr(rtile, "Rover", record("rover", (seed, test, rep, role), stop=True))
+                    first_draws = {k: v for k, v in first_draws.items() if v != ("world", (seed, test))}
+                    with pytest.raises(Seen):
+                        fn(rep, seed, prior)
+        for sequence in rtile.SEQUENCES[:4]:  # first run of each order: A, D, C (twice: same stream, same run)
+            monkeypatch.setattr(rtile, "RoverWorld", record("world", (seed, "test1", sequence[0]), stop=False))
+            monkeypatch.setattr(rtile, "Rover", record("rover", (seed, "test1", sequence[0]), stop=True))
+            first_draws = {k: v for k, v in first_draws.items() if v[1] != (seed, "test1", sequence[0])}
+            with pytest.raises(Seen):
+                rtile.run_test1(sequence, seed)
+    assert len(first_draws) == 10 * (2 * 5 * 2 + 2 + 2 * 3)
