@@ -17,6 +17,7 @@ from a layer above ``data`` (models, bags) can be listed without an upward impor
 
 from __future__ import annotations
 
+import functools
 import importlib
 import io
 import json
@@ -249,14 +250,45 @@ def valid_unit_bytes() -> bytes:
         return ck.path("u").read_bytes()
 
 
+@functools.lru_cache(maxsize=1)
+def _fuzz_bag() -> tuple[bytes, tuple]:
+    # Two short simulated runs at 64 x 64 written as a ROS 1 bag (3 MB), and their label segments.
+    from ..ingest.writer import write_runs_bag
+    from ..repro.terrain_dataset import plan_runs
+    from ..sim.run import simulate_run
+
+    _, tasks, _, _ = plan_runs(runs_per_terrain=1, width=64, height=64, n_instances=4, terrains=["grass", "mud"])
+    runs = [(simulate_run(p, ss, width=w, height=h), keep[:2]) for p, ss, w, h, keep in tasks]
+    with tempfile.TemporaryDirectory() as tmp:
+        segments = write_runs_bag(Path(tmp) / "runs.bag", runs)
+        return (Path(tmp) / "runs.bag").read_bytes(), tuple(segments)
+
+
+def valid_bag_bytes() -> bytes:
+    """A small ROS 1 bag of two simulated runs, as ``ingest.writer.write_runs_bag`` writes it."""
+    return _fuzz_bag()[0]
+
+
+def import_fuzz_bag(path: Path) -> object:
+    """``ingest.import_bag`` of a (mutated) :func:`valid_bag_bytes` file, with that bag's label segments."""
+    from ..ingest.rosbag import import_bag
+
+    return import_bag(path, list(_fuzz_bag()[1]))
+
+
 @dataclass(frozen=True)
 class FuzzTarget:
-    """One loader to fuzz: ``loader`` is ``"module:function"``, ``valid()`` the bytes of a valid file."""
+    """One loader to fuzz: ``loader`` is ``"module:function"``, ``valid()`` the bytes of a valid file.
+
+    ``test_cases`` is how many mutated files the test suite tries (the long script takes
+    ``--cases``); a loader that does real work on every file it accepts gets fewer.
+    """
 
     name: str
     loader: str
     valid: Callable[[], bytes] = field(repr=False)
     suffix: str
+    test_cases: int = 250
 
     def load(self) -> Loader:
         module, func = self.loader.split(":")
@@ -275,4 +307,6 @@ TARGETS: list[FuzzTarget] = [
     FuzzTarget("pu_paper", "convexterrain.repro.pu:read_paper_numbers", valid_pu_paper_bytes, ".json"),
     FuzzTarget("pu_maps", "convexterrain.repro.pu:read_maps", valid_pu_maps_bytes, ".npz"),
     FuzzTarget("checkpoint_unit", "convexterrain.repro.checkpoint:load_unit", valid_unit_bytes, ".npz"),
+    # A bag whose damage the reader cannot see (image bytes) is imported whole: 0.4 s a file.
+    FuzzTarget("bag", "convexterrain.data.fuzz:import_fuzz_bag", valid_bag_bytes, ".bag", test_cases=12),
 ]

@@ -41,6 +41,7 @@ An absent optional topic (depth, cloud, odom / vo) leaves its modalities out, wi
 from __future__ import annotations
 
 import os
+import struct
 import sys
 import warnings
 from collections.abc import Sequence
@@ -193,8 +194,31 @@ def import_bag(path: str | os.PathLike, labels: str | os.PathLike | Sequence[Seg
     reader = _open(path)
     try:
         return _import(reader, path, segments, topics, stride, sync_tol, cfg, progress)
+    except DataError:
+        raise
+    except Exception as exc:
+        # A bag damaged after its index fails while rosbags reads or deserialises its messages,
+        # with rosbags' own errors and also bare AssertionError / KeyError raised inside
+        # rosbags (found by fuzzing, tests/reliability): what failed inside the reader is the
+        # file, not this code. Errors raised here are left alone.
+        if _raised_in_rosbags(exc) or isinstance(exc, struct.error | EOFError | UnicodeError):
+            raise DataError(f"{path} is damaged: {type(exc).__name__} while reading it: {exc}") from None
+        raise
     finally:
         reader.close()
+
+
+def _raised_in_rosbags(exc: BaseException) -> bool:
+    """Whether ``exc`` is rosbags' own or was raised in a frame of the rosbags package."""
+    import rosbags
+
+    if type(exc).__module__.split(".")[0] == "rosbags":
+        return True
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    roots = tuple(str(Path(p).resolve()) for p in rosbags.__path__)  # a namespace package: no __file__
+    return tb is not None and str(Path(tb.tb_frame.f_code.co_filename).resolve()).startswith(roots)
 
 
 def _import(reader, path, segments, topics, stride, sync_tol, cfg, progress) -> TerrainDataset:

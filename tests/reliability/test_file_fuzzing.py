@@ -34,10 +34,11 @@ def test_valid_file_loads(name, loader, valid, suffix, tmp_path):
 
 @pytest.mark.parametrize(("name", "loader", "valid", "suffix"), LOADERS, ids=IDS)
 def test_mutated_files_only_ever_raise_data_error(name, loader, valid, suffix, tmp_path):
-    outcomes = fuzz(loader, valid(), suffix, n=250, seed=14, directory=tmp_path)
+    n = next(t.test_cases for t in TARGETS if t.name == name)
+    outcomes = fuzz(loader, valid(), suffix, n=n, seed=14, directory=tmp_path)
     crashes = [o.detail for o in outcomes if not o.ok]
     assert not crashes, crashes[0]
-    assert sum(o.kind == "refused" for o in outcomes) > 150  # the mutations do damage
+    assert sum(o.kind == "refused" for o in outcomes) > 0.6 * n  # the mutations do damage
 
 
 @settings(deadline=None, max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture])
