@@ -135,6 +135,20 @@ def track_from_arrays(name: str, arrays: dict[str, np.ndarray]) -> TrackMaps:
     return TrackMaps(name, maps, [arrays[f"truth__{k}"] for k in range(n)])
 
 
+#: Kinds of random stream (the second entry of a :func:`stream` key).
+SCENE, TRACK = 1, 2
+
+
+def stream(seed: int, kind: int, k: int) -> np.random.SeedSequence:
+    """The seed of scene or track ``k``: the base seed and the key hashed by ``SeedSequence``,
+    so no two scenes, tracks or base seeds share a stream. Integer seeds did: base seed 0's
+    campus scene and its first track's lidar noise both drew ``default_rng(0)``, and its
+    forest scene and forest track ``default_rng(1)``."""
+    if not (isinstance(seed, int | np.integer) and seed >= 0):
+        raise DataError(f"seed must be a non-negative integer, got {seed!r}")
+    return np.random.SeedSequence([int(seed), kind, k])
+
+
 def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkpoint | None = None
                     ) -> tuple[dict, dict]:
     """Simulate, train and evaluate; returns (results, maps for the figures).
@@ -143,7 +157,7 @@ def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkp
     """
     t0 = time.perf_counter()
     lidar = Lidar(n_beams=params["n_beams"], n_azimuth=params["n_azimuth"], max_range=params["max_range"])
-    scenes = {"campus": campus_scene(seed), "forest": forest_scene(seed + 1)}
+    scenes = {"campus": campus_scene(stream(seed, SCENE, 1)), "forest": forest_scene(stream(seed, SCENE, 2))}
     vocab = Vocabulary()
     results: dict = {"experiments": {}}
     figure_maps: dict[str, np.ndarray] = {}
@@ -154,7 +168,7 @@ def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkp
     for k, (robot, scene_name, route) in enumerate(tqdm(jobs, desc="tracks", disable=not progress)):
         def one_track(k=k, robot=robot, scene=scenes[scene_name], route=route) -> tuple[dict, dict]:
             tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
-                              max_length=params["max_length"], seed=seed * 1000 + k, progress=progress)
+                              max_length=params["max_length"], seed=stream(seed, TRACK, k), progress=progress)
             tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
             st = {"length_m": float(tr.s[-1]), "windows": len(tr.s), "local_maps": len(tm.truth),
                   "points": int(sum(len(p) for p in tr.points)), "cells_evaluated": int(sum(len(t) for t in tm.truth)),

@@ -65,7 +65,7 @@ def _ground_under(scene: Scene, robot: RobotSpec, pose: np.ndarray) -> float:
 
 def record_track(scene: Scene, robot: RobotSpec, route: str | list[tuple[float, float]], lidar: Lidar | None = None,
                  *, cell: float = 0.5, d_P: float = 0.5, max_length: float | None = None, scans_per_window: int = 1,
-                 seed: int = 0, progress: bool = False) -> LidarTrack:
+                 seed: int | np.random.SeedSequence = 0, progress: bool = False) -> LidarTrack:
     """Drive ``robot`` along ``route`` (a name in ``scene.routes`` or way-points) and record it.
 
     Parameters

@@ -48,7 +48,7 @@ def _trees(c: Canvas, region: np.ndarray, density: float, r_range: tuple[float, 
     return placed
 
 
-def campus_scene(seed: int = 0, res: float = 0.1) -> Scene:
+def campus_scene(seed: int | np.random.SeedSequence = 0, res: float = 0.1) -> Scene:
     """The campus (100 m × 60 m): Robot1's training and campus tracks, Robot2's tracks."""
     c = Canvas("campus", (100.0, 60.0), res, np.random.default_rng(seed))
     X, Y = c.X, c.Y
@@ -129,7 +129,7 @@ def campus_scene(seed: int = 0, res: float = 0.1) -> Scene:
     return c.scene()
 
 
-def forest_scene(seed: int = 0, res: float = 0.1) -> Scene:
+def forest_scene(seed: int | np.random.SeedSequence = 0, res: float = 0.1) -> Scene:
     """The forest track (140 m × 50 m): Robot1's dirt-road evaluation (Fig. 2)."""
     c = Canvas("forest", (140.0, 50.0), res, np.random.default_rng(seed))
     X, Y = c.X, c.Y

@@ -204,3 +204,49 @@ def test_rtile_streams_are_distinct_across_seeds_tests_repetitions_and_roles(mon
             with pytest.raises(Seen):
                 rtile.run_test1(sequence, seed)
     assert len(first_draws) == 10 * (2 * 5 * 2 + 2 + 2 * 3)
+
+
+def test_pu_streams_are_distinct_across_seeds_scenes_and_tracks(monkeypatch):
+    """Every scene and track of the PU reproduction draws its own stream, for base seeds 0–2."""
+    from types import SimpleNamespace
+
+    from convexterrain.features.lidar_cells import ABLATIONS, LocalMap
+    from convexterrain.repro import pu
+    from convexterrain.repro.pu_data import TrackMaps
+    from convexterrain.sim import lidar_worlds
+
+    class Trained(Exception):
+        pass
+
+    first_draws: dict[float, str] = {}
+
+    def seen(seed, name):
+        draw = float(np.random.default_rng(seed).random())
+        assert first_draws.setdefault(draw, name) == name, f"{name} shares the stream of {first_draws[draw]}"
+
+    def scene(kind):
+        def make(seed):
+            seen(seed, f"{kind} scene {base}")
+            return getattr(lidar_worlds, f"{kind}_scene")(seed, res=0.5)
+        return make
+
+    def track(scene, robot, route, lidar, *, seed, **kw):  # the seed is all that matters here
+        seen(seed, f"track {route} {base}")
+        return SimpleNamespace(s=np.array([0.5]), points=[np.zeros((6, 3))])
+
+    def maps(track, name, *args):
+        cell = LocalMap(np.zeros((1, 2), dtype=np.int64), np.zeros((1, 1), dtype=np.int64), np.ones(1, bool))
+        return TrackMaps(name, {a: [cell] for a in ABLATIONS}, [np.ones(1, bool)])
+
+    def stop(*args, **kw):  # every track is recorded before the classifiers are trained
+        raise Trained
+
+    monkeypatch.setattr(pu, "campus_scene", scene("campus"))
+    monkeypatch.setattr(pu, "forest_scene", scene("forest"))
+    monkeypatch.setattr(pu, "record_track", track)
+    monkeypatch.setattr(pu, "track_maps", maps)
+    monkeypatch.setattr(pu, "stack_maps", stop)
+    for base in range(3):
+        with pytest.raises(Trained):
+            pu.run_experiments({**pu.PARAMS, "n_beams": 4, "n_azimuth": 16}, base, progress=False)
+    assert len(first_draws) == 3 * (2 + 5)
