@@ -39,6 +39,7 @@ from ..verification.cli_support import versions
 from ..verification.reports import write_json_atomic, write_text_atomic
 from .checkpoint import Checkpoint, pins_from_args
 from .pu_data import TrackMaps, stack_maps, track_maps
+from .streams import stream
 
 #: robot -> (training route on the campus, [(evaluation track name, scene, route), ...]).
 EXPERIMENTS = {
@@ -135,18 +136,8 @@ def track_from_arrays(name: str, arrays: dict[str, np.ndarray]) -> TrackMaps:
     return TrackMaps(name, maps, [arrays[f"truth__{k}"] for k in range(n)])
 
 
-#: Kinds of random stream (the second entry of a :func:`stream` key).
+#: Kinds of random stream: keys (kind, k) of :func:`~convexterrain.repro.streams.stream`.
 SCENE, TRACK = 1, 2
-
-
-def stream(seed: int, kind: int, k: int) -> np.random.SeedSequence:
-    """The seed of scene or track ``k``: the base seed and the key hashed by ``SeedSequence``,
-    so no two scenes, tracks or base seeds share a stream. Integer seeds did: base seed 0's
-    campus scene and its first track's lidar noise both drew ``default_rng(0)``, and its
-    forest scene and forest track ``default_rng(1)``."""
-    if not (isinstance(seed, int | np.integer) and seed >= 0):
-        raise DataError(f"seed must be a non-negative integer, got {seed!r}")
-    return np.random.SeedSequence([int(seed), kind, k])
 
 
 def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkpoint | None = None

@@ -35,6 +35,7 @@ from ..sim.rover import INDOOR, OUTDOOR, Rover
 from ..sim.rover_world import RoverWorld
 from .checkpoint import Checkpoint, pins_from_args
 from .rtile_agent import Agent, Area, make_model
+from .streams import stream
 
 #: Table 3 of the paper, sequence ABCD (the others differ by one marginal class):
 #: appearance class -> (softness % over classes 1–4, bumpiness % over classes 1–3).
@@ -99,18 +100,9 @@ def section_metrics(rover: Rover, lo: int, hi: int) -> tuple[float, float]:
     return m_soft, m_dist
 
 
-#: Roles of the random streams of a test (the last entry of a :func:`stream` key; never 0).
+#: Roles of the random streams of a test: the last entry of a
+#: :func:`~convexterrain.repro.streams.stream` key (test, repetition or run, role).
 WORLD, PRIOR, ROVER = 1, 2, 3
-
-
-def stream(seed: int, *key: int) -> np.random.SeedSequence:
-    """The seed of one random stream: the base seed and the stream's key (test, repetition or
-    run, role), hashed by ``SeedSequence``, so no two seeds, tests, repetitions or roles share
-    a stream. Integer offsets did: with ``seed + 7 rep``, seed 0's repetition 1 had the sensor
-    noise of seed 7's repetition 0."""
-    if not (isinstance(seed, int | np.integer) and seed >= 0):
-        raise DataError(f"seed must be a non-negative integer, got {seed!r}")
-    return np.random.SeedSequence([int(seed), *key])
 
 
 # -- Test 1 ---------------------------------------------------------------------------------
