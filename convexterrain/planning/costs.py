@@ -99,8 +99,10 @@ def process_prediction(rp: np.ndarray, known: np.ndarray, *, dilation_radius: fl
     known = np.asarray(known)
     if known.dtype != bool:
         raise DataError(f"known must be a boolean mask, got dtype {known.dtype}")
-    if not (np.isscalar(dilation_radius) and np.isfinite(dilation_radius) and 0 <= dilation_radius < 1e4):
-        raise DataError(f"dilation_radius must be a finite number of cells >= 0, got {dilation_radius!r}")
+    radius = float(as_real_array(dilation_radius, "dilation_radius", ndim=0))
+    if not 0 <= radius < 1e4:
+        raise DataError(f"dilation_radius must be a number of cells in [0, 1e4), got {dilation_radius!r}")
+    dilation_radius = radius
     if not (isinstance(lambda_le, int | np.integer) and lambda_le >= 1):
         raise DataError(f"lambda_le must be a positive integer, got {lambda_le!r}")
     if rp.shape != known.shape:
@@ -126,5 +128,5 @@ def speed_to_cost(r: np.ndarray, r_min: float = EPSILON) -> np.ndarray:
 
 
 def _positive(v: object, name: str) -> None:
-    if isinstance(v, bool) or not (np.isscalar(v) and np.isreal(v) and np.isfinite(v) and v > 0):
+    if not float(as_real_array(v, name, ndim=0)) > 0:
         raise DataError(f"{name} must be a finite number > 0, got {v!r}")

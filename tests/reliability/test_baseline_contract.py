@@ -282,6 +282,14 @@ def test_costs_refuse_non_numbers_and_keep_nan_as_unknown():
                        (np.zeros((6, 6)), known[:-1], {}), (np.zeros((6, 6)), known, {"dilation_radius": np.nan})):
         with pytest.raises(DataError):
             costs.process_prediction(rp, kn, **{"dilation_radius": 1.0, **kw})
+    for radius in ("1", None, -1.0):
+        with pytest.raises(DataError, match="dilation_radius"):
+            costs.process_prediction(np.zeros((6, 6)), known, dilation_radius=radius)
+    for kw in ({"r_min": 0.0}, {"r_min": "0.1"}):
+        with pytest.raises(DataError, match="r_min"):
+            costs.speed_to_cost(np.ones(3), **kw)
+    with pytest.raises(DataError, match="eps"):
+        costs.predicted_cost(np.ones(3), 1.0, eps=np.nan)
     for grid, lam in ((np.ones(3), 5), (np.ones((2, 2)), 0), (np.ones((2, 2)).astype(str), 5)):
         with pytest.raises(DataError):
             costs.to_planning_grid(grid, lam)

@@ -21,7 +21,7 @@ class PUClassifier(ClassifierMixin, BaseEstimator):
     def _check_params(self) -> None:
         for name in ("prior", "alpha"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not (np.isscalar(v) and np.isreal(v) and not isinstance(v, str)):
+            if isinstance(v, bool | str | bytes) or not (np.isscalar(v) and np.isreal(v)):
                 raise DataError(f"{name} must be a number in (0, 1), got {v!r}")
         if self.n_words is not None and (isinstance(self.n_words, bool)
                                          or not isinstance(self.n_words, int | np.integer)):
