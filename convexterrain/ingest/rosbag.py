@@ -194,8 +194,10 @@ def import_bag(path: str | os.PathLike, labels: str | os.PathLike | Sequence[Seg
     reader = _open(path)
     try:
         return _import(reader, path, segments, topics, stride, sync_tol, cfg, progress)
-    except DataError:
-        raise
+    except DataError as exc:  # every refusal names the bag (the contract; found by fuzzing)
+        if str(path) in str(exc):
+            raise
+        raise DataError(f"{path}: {exc}") from None
     except Exception as exc:
         # A bag damaged after its index fails while rosbags reads or deserialises its messages,
         # with rosbags' own errors and also bare AssertionError / KeyError raised inside
