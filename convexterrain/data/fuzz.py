@@ -181,6 +181,43 @@ def valid_model_bytes() -> bytes:
         return save_model(est, Path(tmp) / "model.npz").read_bytes()
 
 
+def valid_baseline_model_bytes(name: str) -> bytes:
+    """A small valid model file of a fitted baseline: ``"nochar"``, ``"lfd"``, ``"smal"`` or ``"pu"`` (PNB)."""
+    from ..baselines import pu
+    from ..baselines.lfd import LfD
+    from ..baselines.nochar import NoChar
+    from ..baselines.smal import SMAL
+    from ..model_io import save_model
+    from .synthetic import make_tral_instance
+
+    if name == "pu":
+        rng = np.random.default_rng(0)
+        est = pu.PositiveNaiveBayes(n_words=8).fit(rng.integers(-1, 8, (40, 4)), rng.random(40) < 0.4,
+                                                   local_map=np.repeat([0, 1], 20))
+    else:
+        ds = make_tral_instance(n=40, modality_sizes=(2, 3), n_classes=3, seed=0)
+        est = {"nochar": NoChar(), "lfd": LfD(n_components=2, n_pca=2), "smal": SMAL(window=2)}[name]
+        est.fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    with tempfile.TemporaryDirectory() as tmp:
+        return save_model(est, Path(tmp) / "model.npz").read_bytes()
+
+
+def valid_pu_maps_bytes() -> bytes:
+    """A small valid PU ``maps.npz`` (the traversability maps ``reproduce pu`` saves)."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, r_ij=np.array([[0, 0], [0, 1], [2, 1]]), r_truth=np.array([True, False, True]),
+                        r_labelled=np.array([True, False, False]), r_PNB=np.array([0.9, 0.1, 0.6]))
+    return buf.getvalue()
+
+
+def valid_rtile_results_bytes() -> bytes:
+    """A small valid RTILE ``results.json`` (paths, a prediction map and the layout)."""
+    run = {"path": [[0.0, 0.0], [1.0, 0.5]], "prediction_map": [[0.1, -0.2], [0.0, 0.3]]}
+    lay = {"patches": [[0.5, 2.0, -1.0, 1.0]], "area": [-1.0, 3.0, -2.0, 2.0], "map_extent": [-1.0, 3.0, -2.0, 2.0]}
+    return json.dumps({"test3": {"default": [{"path": [[0.0, 0.0], [2.0, 0.0]]}], "rtile": [run]},
+                       "test4": {"default": [], "rtile": [run]}, "layout": {"test3": lay}}).encode()
+
+
 def valid_labels_bytes() -> bytes:
     """A small valid ``LABELS.csv`` (``start,end,terrain``, seconds of the bag's clock)."""
     return b"start,end,terrain\n0.0,12.5,grass\n12.5,30.0,concrete\n"
@@ -197,7 +234,7 @@ def valid_study_bytes() -> bytes:
         return write_csv(rows, Path(tmp) / "study.csv").read_bytes()
 
 
-def valid_rtile_results_bytes() -> bytes:
+def valid_repro_rtile_results_bytes() -> bytes:
     """A small ``results.json`` of ``reproduce rtile``: one default and one RTILE run per test."""
     run = {"sections": [{"M_soft": 0.2, "M_dist": 4.0}], "path": [[0.0, 0.0], [0.5, 0.01], [1.0, 0.02]]}
     test = {"default": [run], "rtile": [{**run, "prediction_map": [[0.0, -0.5], [1.25, 0.0]]}]}
@@ -228,7 +265,7 @@ def valid_pu_paper_bytes() -> bytes:
                                   for c in classifiers}}).encode()
 
 
-def valid_pu_maps_bytes() -> bytes:
+def valid_repro_pu_maps_bytes() -> bytes:
     """A small ``maps.npz`` of the PU reproduction (one drawn track of 3 cells)."""
     from ..repro.pu import FIGURE_TRACKS
 
@@ -301,11 +338,15 @@ TARGETS: list[FuzzTarget] = [
     FuzzTarget("results", "convexterrain.data.results:load_results", valid_results_bytes, ".json"),
     FuzzTarget("model", "convexterrain.model_io:load_model", valid_model_bytes, ".npz"),
     FuzzTarget("labels", "convexterrain.ingest.labels:read_labels", valid_labels_bytes, ".csv"),
+    *(FuzzTarget(f"model-{b}", "convexterrain.model_io:load_model", functools.partial(valid_baseline_model_bytes, b),
+                 ".npz") for b in ("nochar", "lfd", "smal", "pu")),
+    FuzzTarget("pu-maps", "convexterrain.plots:read_pu_maps", valid_pu_maps_bytes, ".npz"),
+    FuzzTarget("rtile-results", "convexterrain.plots:read_rtile_results", valid_rtile_results_bytes, ".json"),
     FuzzTarget("study", "convexterrain.verification.study:read_csv", valid_study_bytes, ".csv"),
-    FuzzTarget("rtile_results", "convexterrain.repro.rtile:read_results", valid_rtile_results_bytes, ".json"),
+    FuzzTarget("rtile_results", "convexterrain.repro.rtile:read_results", valid_repro_rtile_results_bytes, ".json"),
     FuzzTarget("pu_results", "convexterrain.repro.pu:read_results", valid_pu_results_bytes, ".json"),
     FuzzTarget("pu_paper", "convexterrain.repro.pu:read_paper_numbers", valid_pu_paper_bytes, ".json"),
-    FuzzTarget("pu_maps", "convexterrain.repro.pu:read_maps", valid_pu_maps_bytes, ".npz"),
+    FuzzTarget("pu_maps", "convexterrain.repro.pu:read_maps", valid_repro_pu_maps_bytes, ".npz"),
     FuzzTarget("checkpoint_unit", "convexterrain.repro.checkpoint:load_unit", valid_unit_bytes, ".npz"),
     # A bag whose damage the reader cannot see (image bytes) is imported whole: 0.4 s a file.
     FuzzTarget("bag", "convexterrain.data.fuzz:import_fuzz_bag", valid_bag_bytes, ".bag", test_cases=12),
