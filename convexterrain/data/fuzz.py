@@ -128,7 +128,9 @@ def _member_mutation(data: bytes, rng: np.random.Generator) -> bytes | None:
     out = io.BytesIO()
     with zipfile.ZipFile(out, "w") as z:
         for name, content in members.items():
-            z.writestr(name, content)
+            # A fixed time stamp: writestr(name) stamps the current time, and the mutations
+            # of a seed must be the same bytes whenever they are made (a flaky test found it).
+            z.writestr(zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0)), content)
     return out.getvalue()
 
 
