@@ -116,15 +116,16 @@ def test_u_step_agrees_with_clarabel_and_mm(inst):
     p = TRALProblem.from_arrays(X, Y, Z, sizes, 0.0, lam2)
     _close(p.objective(V, U), p.objective(V, Uc), tight)
     assert p.objective(V, U) <= p.objective(V, Um) + RTOL * max(1.0, p.objective(V, Um))
-    # The verification suite's bound is sound but can be loose here (see the xfail below), so
-    # only its lower bound is checked against the attained values.
+    # The verification suite's independent certificate: its lower bound is below the attained
+    # values, and fast's point certifies (before the U-step radius of docs/mathematics.md §7 the
+    # zeroed modality left only the all-flat split finite: 22 of 300 such draws failed, bound up
+    # to 2.0 relative; the test below is one of them).
     attained = min(p.objective(V, U), p.objective(V, Uc))
-    assert certify_u_step(V, U, X, Y, sizes, lam2).lower_bound <= attained + 1e-12 * max(1.0, attained)
+    cert = certify_u_step(V, U, X, Y, sizes, lam2)
+    assert cert.lower_bound <= attained + 1e-12 * max(1.0, attained)
+    assert cert.ok, cert.summary
 
 
-@pytest.mark.xfail(strict=True, reason="open defect: certify_u_step is sound but loose when V has an exactly zero "
-                   "modality block; the curved/flat coupling term is charged with an infinite radius (quadratic."
-                   "split_bound), so only the all-flat split is finite")
 def test_u_step_certificate_is_tight_when_a_modality_of_v_is_zero():
     # Found by the hypothesis test above: fast, Clarabel and mm all reach F = 4.93316 (a 1-D
     # lasso in w = V^2 U), yet the certified bound is 3.35.
@@ -158,16 +159,24 @@ def test_fast_gap_bounds_the_true_suboptimality(rng):
             assert cert.bound >= p.objective(V, U) - f_star - 1e-9 * max(1.0, f_star)
 
 
-# Only this λ: at (20, 20), (20, 0), (0, 20) on this instance the three alternations stop at
-# partial optima that differ by 1e-8 to 1e-6 relative, or Clarabel reports
-# "optimal_inaccurate" (measured; see the closing note of issue 9).
+# What is compared, and why only this λ. Eq. (4) is not convex (docs/mathematics.md §3):
+# different descent paths may stop at different partial optima, so agreement at 1e-8 is
+# only meaningful between solvers that take the same steps from the same start. Here
+# that is fast with plain alternation (anderson=False: each block minimised exactly, as
+# `alternating` does) against `alternating`, both from Algorithm 1's least-squares start;
+# mm's smoothed steps follow nearly the same path. At (20, 20), (20, 0), (0, 20) on this
+# instance the alternations stop at partial optima that differ by 1e-8 to 1e-6 relative,
+# or Clarabel reports "optimal_inaccurate" (measured; see the closing note of issue 9).
+# The default (Anderson-extrapolated) fast is checked for what it promises instead: a
+# certified partial optimum, no worse than the plain alternation's beyond the tolerance.
 @pytest.mark.parametrize("lams", [(0.5, 0.5)])
 def test_full_problem_agrees_with_alternating_and_mm(lams):
     ds = make_tral_instance(n=80, modality_sizes=(3, 4, 2, 5), n_classes=3, n_controls=2, seed=5)
     p = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, *lams)
-    res = solve(p, "fast", tol=1e-10, max_iter=3000)
+    res = solve(p, "fast", tol=1e-10, max_iter=3000, anderson=False)
     assert res.converged and res.certificate["relative_v_step_gap"] <= 1e-10
-    # The exact alternating solver follows the same block-exact path from the same start.
+    acc = solve(p, "fast", tol=1e-10, max_iter=3000)
+    assert acc.converged and acc.objective <= res.objective + 1e-8 * res.objective
     alt = solve(p, "alternating", tol=1e-13, max_iter=3000, solver_options=TIGHT)
     mm = solve(p, "mm", tol=1e-14, max_iter=20_000, eps=1e-12)
     _close(res.objective, alt.objective)
