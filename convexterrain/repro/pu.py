@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import subprocess
 import time
 from pathlib import Path
@@ -28,6 +27,8 @@ from tqdm import tqdm
 
 from .._io import atomic_write
 from ..baselines import pu
+from ..data.results import load_npz, load_results
+from ..errors import DataError
 from ..features.lidar_cells import ABLATIONS, LocalMap, Vocabulary
 from ..metrics import precision_recall_specificity, traversability_counts
 from ..sim.lidar import Lidar
@@ -36,7 +37,9 @@ from ..sim.lidar_track import record_track
 from ..sim.lidar_worlds import campus_scene, forest_scene
 from ..verification.cli_support import versions
 from ..verification.reports import write_json_atomic, write_text_atomic
+from .checkpoint import Checkpoint, pins_from_args
 from .pu_data import TrackMaps, stack_maps, track_maps
+from .streams import stream
 
 #: robot -> (training route on the campus, [(evaluation track name, scene, route), ...]).
 EXPERIMENTS = {
@@ -116,11 +119,36 @@ def _c_diagnostics(model: pu.ElkanNoto) -> dict:
     return {"c": model.c_, "c_word_counts": counts}
 
 
-def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dict, dict]:
-    """Simulate, train and evaluate; returns (results, maps for the figures)."""
+def track_arrays(tm: TrackMaps) -> dict[str, np.ndarray]:
+    """The arrays of a track's local maps, flat (a checkpoint unit's members)."""
+    out = {f"truth__{k}": t for k, t in enumerate(tm.truth)}
+    for a, maps in tm.maps.items():
+        for k, m in enumerate(maps):
+            out.update({f"{a}__{k}__ij": m.ij, f"{a}__{k}__words": m.words, f"{a}__{k}__labelled": m.labelled})
+    return out
+
+
+def track_from_arrays(name: str, arrays: dict[str, np.ndarray]) -> TrackMaps:
+    """The inverse of :func:`track_arrays`."""
+    n = sum(key.startswith("truth__") for key in arrays)
+    maps = {a: [LocalMap(arrays[f"{a}__{k}__ij"], arrays[f"{a}__{k}__words"], arrays[f"{a}__{k}__labelled"])
+                for k in range(n)] for a in ABLATIONS}
+    return TrackMaps(name, maps, [arrays[f"truth__{k}"] for k in range(n)])
+
+
+#: Kinds of random stream: keys (kind, k) of :func:`~convexterrain.repro.streams.stream`.
+SCENE, TRACK = 1, 2
+
+
+def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkpoint | None = None
+                    ) -> tuple[dict, dict]:
+    """Simulate, train and evaluate; returns (results, maps for the figures).
+
+    With ``ckpt``, each recorded track is a checkpoint unit (loaded if already finished).
+    """
     t0 = time.perf_counter()
     lidar = Lidar(n_beams=params["n_beams"], n_azimuth=params["n_azimuth"], max_range=params["max_range"])
-    scenes = {"campus": campus_scene(seed), "forest": forest_scene(seed + 1)}
+    scenes = {"campus": campus_scene(stream(seed, SCENE, 1)), "forest": forest_scene(stream(seed, SCENE, 2))}
     vocab = Vocabulary()
     results: dict = {"experiments": {}}
     figure_maps: dict[str, np.ndarray] = {}
@@ -129,21 +157,27 @@ def run_experiments(params: dict, seed: int, progress: bool = True) -> tuple[dic
     tracks: dict[tuple[str, str], TrackMaps] = {}
     stats: dict[str, dict] = {}
     for k, (robot, scene_name, route) in enumerate(tqdm(jobs, desc="tracks", disable=not progress)):
-        scene = scenes[scene_name]
-        tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
-                          max_length=params["max_length"], seed=seed * 1000 + k, progress=progress)
-        tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
-        tracks[robot, route] = tm
-        stats[route] = {"length_m": float(tr.s[-1]), "windows": len(tr.s), "local_maps": len(tm.truth),
-                        "points": int(sum(len(p) for p in tr.points)),
-                        "cells_evaluated": int(sum(len(t) for t in tm.truth)),
-                        "traversable_fraction": float(np.mean(np.concatenate(tm.truth))),
-                        "labelled_cells": int(sum(m.labelled.sum() for m in tm.maps["Full"]))}
-        if route in FIGURE_TRACKS:
-            mid = len(tm.truth) // 2
-            lm = tm.maps["Full"][mid]
-            figure_maps.update({f"{route}_ij": lm.ij, f"{route}_truth": tm.truth[mid], f"{route}_labelled": lm.labelled,
-                                f"{route}_aerial": _top_view(scene, lm.ij, params["cell"])})
+        def one_track(k=k, robot=robot, scene=scenes[scene_name], route=route) -> tuple[dict, dict]:
+            tr = record_track(scene, ROBOTS[robot], route, lidar, cell=params["cell"], d_P=params["d_P"],
+                              max_length=params["max_length"], seed=stream(seed, TRACK, k), progress=progress)
+            tm = track_maps(tr, route, vocab, params["d_M"], params["min_points"])
+            st = {"length_m": float(tr.s[-1]), "windows": len(tr.s), "local_maps": len(tm.truth),
+                  "points": int(sum(len(p) for p in tr.points)), "cells_evaluated": int(sum(len(t) for t in tm.truth)),
+                  "traversable_fraction": float(np.mean(np.concatenate(tm.truth))),
+                  "labelled_cells": int(sum(m.labelled.sum() for m in tm.maps["Full"]))}
+            figs = {}
+            if route in FIGURE_TRACKS:
+                mid = len(tm.truth) // 2
+                lm = tm.maps["Full"][mid]
+                figs = {f"{route}_ij": lm.ij, f"{route}_truth": tm.truth[mid], f"{route}_labelled": lm.labelled,
+                        f"{route}_aerial": _top_view(scene, lm.ij, params["cell"])}
+            return {"stats": st, "figure_maps": sorted(figs)}, {**track_arrays(tm), **figs}
+
+        # Each track is saved as it is recorded; a rerun with the same arguments loads it (repro/checkpoint.py).
+        value, arrays = ckpt.unit(f"track-{robot}-{route}", one_track) if ckpt is not None else one_track()
+        tracks[robot, route] = track_from_arrays(route, arrays)
+        stats[route] = value["stats"]
+        figure_maps.update({name: arrays[name] for name in value["figure_maps"]})
     for robot, (train, tests) in EXPERIMENTS.items():
         tm = tracks[robot, train]
         out = {}
@@ -217,6 +251,72 @@ def table1_markdown(results: dict, paper: dict | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Largest extent (cells per axis) of a drawn local map: d_M = 20 m at 0.5 m cells spans ~100.
+MAX_MAP_CELLS = 4096
+
+
+def _at(obj: object, *keys: str) -> object:
+    # obj[k1][k2]..., or None where a key is missing or a level is not an object.
+    for k in keys:
+        obj = obj.get(k) if isinstance(obj, dict) else None
+    return obj
+
+
+def _number(v: object, undefined: bool = False) -> bool:
+    # A JSON number; with ``undefined``, also how the writer stores 0/0 and infinities.
+    return (undefined and (v is None or v in ("nan", "inf", "-inf"))) or \
+        (isinstance(v, int | float) and not isinstance(v, bool))
+
+
+def read_results(path: str | Path) -> dict:
+    """A ``results.json`` of this reproduction, checked for everything the tables and figures read.
+
+    Raises
+    ------
+    DataError
+        Not strict JSON (:func:`~convexterrain.data.results.load_results`), or a missing or
+        non-numeric measure of a robot, classifier, feature set and track (an undefined
+        ratio, written as "nan", is allowed); names the file.
+    """
+    res = load_results(path, require=("experiments",))
+    for robot, (_, tests) in EXPERIMENTS.items():
+        for key in (f"{c}/{a}" for c in CLASSIFIERS for a in ABLATIONS):
+            entry = _at(res, "experiments", robot, "results", key)
+            parts = [_at(entry, "combined")] + [_at(entry, "tracks", t[0]) for t in tests]
+            if not all(isinstance(m, dict) and all(_number(m.get(k, ""), undefined=True)
+                                                   for k in ("precision", "recall", "specificity")) for m in parts):
+                raise DataError(f"{path}: the measures of {robot} {key} are missing or not numbers")
+    return res
+
+
+def read_paper_numbers(path: str | Path) -> dict:
+    """The paper's numbers (``paper_repro/pu/paper_numbers.json``), checked: a number per cell of Table I."""
+    paper = load_results(path, require=("table1",))
+    if not all(_number(_at(paper, "table1", c, m, a)) for c in CLASSIFIERS
+               for m in ("precision", "recall", "specificity") for a in ABLATIONS):
+        raise DataError(f"{path}: table1 must hold a number per classifier, measure and feature set")
+    return paper
+
+
+def read_maps(path: str | Path) -> dict[str, np.ndarray]:
+    """The maps of Figs. 4–5 (``maps.npz``), checked: per drawn track, cells ``_ij`` (n, 2) of at
+    most :data:`MAX_MAP_CELLS` per axis, ``_truth``, ``_PNB``, ``_POS`` (n,) numbers, ``_aerial`` (h, w, 3)."""
+    maps = load_npz(path)
+    for route in FIGURE_TRACKS:
+        if f"{route}_ij" not in maps:
+            continue
+        got = {k: maps.get(f"{route}_{k}") for k in ("ij", "aerial", "truth", "PNB", "POS")}
+        if any(a is None for a in got.values()):
+            raise DataError(f"{path}: track {route} needs the arrays ij, aerial, truth, PNB, POS")
+        ij, n = got["ij"], len(got["ij"])
+        if ij.ndim != 2 or ij.shape[1] != 2 or n == 0 or ij.dtype.kind not in "iu" \
+                or np.any(np.ptp(ij, axis=0) >= MAX_MAP_CELLS) or got["aerial"].ndim != 3 \
+                or got["aerial"].shape[2] != 3 or any(got[k].shape != (n,) for k in ("truth", "PNB", "POS")):
+            raise DataError(f"{path}: the arrays of track {route} have inconsistent shapes or a map wider than "
+                            f"{MAX_MAP_CELLS} cells")
+    return maps
+
+
 def draw_figures(out: Path) -> list[Path]:
     """Draw Fig. 6, Table I and the maps from ``results.json`` and ``maps.npz`` in ``out``."""
     import matplotlib
@@ -224,8 +324,8 @@ def draw_figures(out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    results = json.loads((out / "results.json").read_text())
-    paper = json.loads(PAPER_NUMBERS.read_text()) if PAPER_NUMBERS.exists() else None
+    results = read_results(out / "results.json")
+    paper = read_paper_numbers(PAPER_NUMBERS) if PAPER_NUMBERS.exists() else None
     written = [write_text_atomic(out / "table1.md", table1_markdown(results, paper))]
     res = results["experiments"]["robot1"]["results"]
     tracks = ["forest", "campus", "combined"]
@@ -250,7 +350,7 @@ def draw_figures(out: Path) -> list[Path]:
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     written.append(_save(fig, out / "fig6.png", plt))
 
-    maps = np.load(out / "maps.npz", allow_pickle=False)
+    maps = read_maps(out / "maps.npz")
     for route, fname, title in (("robot1_forest", "fig4_forest_robot1.png", "Fig. 4 (simulated): forest, Robot1"),
                                 ("robot2_campus", "fig5_campus_robot2.png", "Fig. 5 (simulated): campus, Robot2")):
         if f"{route}_ij" not in maps:
@@ -300,12 +400,14 @@ def _save_npz(path: Path, arrays: dict) -> Path:
 def run(args: argparse.Namespace) -> int:
     params = {**PARAMS, **(QUICK if args.quick else {})}
     out = Path(args.out) if args.out else Path("paper_repro") / "pu" / ("results_quick" if args.quick else "results")
-    results, figure_maps = run_experiments(params, args.seed, progress=not args.quiet)
+    ckpt = Checkpoint(out, "pu", pins_from_args(args, parameters=params), fresh=getattr(args, "fresh", False))
+    results, figure_maps = run_experiments(params, args.seed, progress=not args.quiet, ckpt=ckpt)
     results["manifest"]["quick"] = bool(args.quick)
     write_json_atomic(out / "results.json", results)
     write_text_atomic(out / "measures.csv", measures_csv(results))
     _save_npz(out / "maps.npz", figure_maps)
     written = draw_figures(out)
+    ckpt.clear()  # every output is written: the results directory holds results only
     print(measures_csv(results), end="")
     print(f"wrote {out / 'results.json'}, {out / 'measures.csv'}, {out / 'maps.npz'}, "
           + ", ".join(str(p) for p in written))

@@ -19,18 +19,23 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from .._io import atomic_write
+from ..data.results import load_results
+from ..errors import DataError
 from ..features.rover import angular_acceleration
 from ..planning.costs import EPSILON, LAMBDA_LE, RunningMidrange
 from ..report import format_table
 from ..sim.rover import INDOOR, OUTDOOR, Rover
 from ..sim.rover_world import RoverWorld
+from .checkpoint import Checkpoint, pins_from_args
 from .rtile_agent import Agent, Area, make_model
+from .streams import stream
 
 #: Table 3 of the paper, sequence ABCD (the others differ by one marginal class):
 #: appearance class -> (softness % over classes 1–4, bumpiness % over classes 1–3).
@@ -95,13 +100,18 @@ def section_metrics(rover: Rover, lo: int, hi: int) -> tuple[float, float]:
     return m_soft, m_dist
 
 
+#: Roles of the random streams of a test: the last entry of a
+#: :func:`~convexterrain.repro.streams.stream` key (test, repetition or run, role).
+WORLD, PRIOR, ROVER = 1, 2, 3
+
+
 # -- Test 1 ---------------------------------------------------------------------------------
 def run_test1(sequence: str, seed: int) -> dict:
     model = make_model()
     origin = []  # run letter of every learned sample
     for k, letter in enumerate(sequence):
-        world = RoverWorld(TEST1_RUNS[letter], seed=seed + 101 * (ord(letter) - 64))
-        rover = Rover(world, (0.0, Y_TEST1, 0.0), seed=seed + 1000 * k + ord(letter), noise=INDOOR)
+        world = RoverWorld(TEST1_RUNS[letter], seed=stream(seed, 1, ord(letter), WORLD))
+        rover = Rover(world, (0.0, Y_TEST1, 0.0), seed=stream(seed, 1, k, ord(letter), ROVER), noise=INDOOR)
         agent = Agent(model, rover)
         agent.go_to((5.0, Y_TEST1), speed=0.10)
         lab = agent.learn()
@@ -146,31 +156,31 @@ def start_pose(rep: int, seed: int) -> tuple[float, float, float]:
 
 
 def run_test3(rep: int, seed: int, rtile: bool, inference: str = "peaked") -> dict:
-    world = RoverWorld("concrete", TEST3_PATCHES, seed=seed + 3)
+    world = RoverWorld("concrete", TEST3_PATCHES, seed=stream(seed, 3, 0, WORLD))  # one room for every repetition
     model = make_model()
     # M^m of Eq. (28) runs over all RTI experienced since the beginning of the test, the prior
     # drive (Test 3) or the learning part (Test 4) included.
     midrange = RunningMidrange()
     if rtile:  # the prior: a few metres on concrete
-        prior = Agent(model, Rover(world, (*TEST3_PRIOR[0], 0.0), seed=seed + 7 * rep + 1, noise=INDOOR),
+        prior = Agent(model, Rover(world, (*TEST3_PRIOR[0], 0.0), seed=stream(seed, 3, rep, PRIOR), noise=INDOOR),
                       midrange=midrange)
         prior.go_to(TEST3_PRIOR[1], speed=0.06)
         prior.learn()
-    rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 2, noise=INDOOR)
+    rover = Rover(world, start_pose(rep, seed), seed=stream(seed, 3, rep, ROVER), noise=INDOOR)
     agent = Agent(model, rover, Area.around(*TEST3_AREA), predict=rtile, midrange=midrange, inference=inference)
     sections = _drive(agent, TEST3_WAYPOINTS, 0.06, learn=rtile)
     return _result(agent, sections)
 
 
 def run_test4(rep: int, seed: int, rtile: bool, inference: str = "peaked") -> dict:
-    world = RoverWorld("asphalt", TEST4_PATCHES, seed=seed + 4)
+    world = RoverWorld("asphalt", TEST4_PATCHES, seed=stream(seed, 4, 0, WORLD))
     model = make_model()
     midrange = RunningMidrange()
     if rtile:  # part 1: learn asphalt and grass without a prior
-        part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=seed + 7 * rep + 3, noise=OUTDOOR),
+        part1 = Agent(model, Rover(world, (0.0, -5.0, 0.0), seed=stream(seed, 4, rep, PRIOR), noise=OUTDOOR),
                       midrange=midrange)
         _drive(part1, TEST4_PART1, 0.06, learn=True)
-    rover = Rover(world, start_pose(rep, seed), seed=seed + 7 * rep + 4, noise=OUTDOOR)
+    rover = Rover(world, start_pose(rep, seed), seed=stream(seed, 4, rep, ROVER), noise=OUTDOOR)
     agent = Agent(model, rover, Area.around(*TEST4_AREA), predict=rtile, midrange=midrange, inference=inference)
     sections = _drive(agent, [TEST4_GOAL], 0.06, learn=rtile)
     return _result(agent, sections)
@@ -260,6 +270,44 @@ def layout() -> dict:
     return out
 
 
+#: Largest prediction map read back (cells per axis); the test areas span a few hundred.
+MAX_MAP_CELLS = 4096
+
+
+def read_results(path: str | Path) -> dict:
+    """A ``results.json`` of this reproduction, checked for what the figures read: for Tests 3
+    and 4, each run's path of finite (x, y) points, and a finite 2-D prediction map of at most
+    :data:`MAX_MAP_CELLS` cells per axis for the last RTILE run.
+
+    Raises
+    ------
+    DataError
+        Not strict JSON (:func:`~convexterrain.data.results.load_results`) or not those
+        arrays; names the file.
+    """
+    res = load_results(path, require=("test1", "test3", "test4"))
+
+    def finite_2d(obj: object, what: str, columns: int | None) -> None:
+        # A path has 2 columns; a map (columns None) is at most MAX_MAP_CELLS on each axis.
+        try:
+            a = np.asarray(obj, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            a = np.empty(0)
+        if a.ndim != 2 or a.size == 0 or not np.isfinite(a).all() or \
+                (a.shape[1] != columns if columns else max(a.shape) > MAX_MAP_CELLS):
+            raise DataError(f"{path}: {what} is not a finite 2-D array of the expected shape")
+
+    for test in ("test3", "test4"):
+        runs = {kind: res[test].get(kind) if isinstance(res[test], dict) else None for kind in ("default", "rtile")}
+        if not all(isinstance(r, list) and r and all(isinstance(x, dict) for x in r) for r in runs.values()):
+            raise DataError(f"{path}: {test} must hold lists of default and rtile runs")
+        for kind, rs in runs.items():
+            for i, r in enumerate(rs):
+                finite_2d(r.get("path"), f"{test} {kind} run {i} path", 2)
+        finite_2d(runs["rtile"][-1].get("prediction_map"), f"{test} rtile prediction map", None)
+    return res
+
+
 def draw_figures(results_path: Path, out: Path) -> list[Path]:
     """Figs. 18–21 from the saved results file: the paths, and the final prediction maps."""
     import matplotlib
@@ -270,7 +318,7 @@ def draw_figures(results_path: Path, out: Path) -> list[Path]:
 
     from .rtile_agent import CELL_SIZE
 
-    res = json.loads(Path(results_path).read_text())
+    res = read_results(results_path)
     written = []
     for test, patches, area, fig_paths, fig_map in (
         ("test3", TEST3_PATCHES, TEST3_AREA, "fig18_test3_paths.png", "fig19_test3_prediction_map.png"),
@@ -380,12 +428,16 @@ def run(args: argparse.Namespace) -> int:
     jobs = [("test1", s, None) for s in sequences]
     jobs += [(t, rep, kind) for t in ("test3", "test4") for rep in range(args.reps) for kind in ("default", "rtile")]
     res: dict = {"test1": [], "test3": {"default": [], "rtile": []}, "test4": {"default": [], "rtile": []}}
+    # Each test / repetition is saved as it finishes; a rerun with the same arguments loads
+    # the finished ones instead of driving them again (repro/checkpoint.py).
+    ckpt = Checkpoint(out, "rtile", pins_from_args(args), fresh=getattr(args, "fresh", False))
     for test, what, kind in tqdm(jobs, desc="rtile", disable=args.no_progress):
-        if test == "test1":
-            res["test1"].append(run_test1(what, args.seed))
-        else:
-            fn = run_test3 if test == "test3" else run_test4
-            res[test][kind].append(fn(what, args.seed, kind == "rtile", args.inference))
+        key = f"{test}-{what}" if test == "test1" else f"{test}-rep{what}-{kind}"
+        fn = run_test1 if test == "test1" else run_test3 if test == "test3" else run_test4
+        call = partial(fn, what, args.seed) if test == "test1" else \
+            partial(fn, what, args.seed, kind == "rtile", args.inference)
+        unit = ckpt.unit(key, call)[0]
+        (res["test1"] if test == "test1" else res[test][kind]).append(unit)
     summary = summarise(res)
     res["summary"] = summary
     res["layout"] = layout()  # what `convexterrain plot results.json` needs to draw the patches and map extent
@@ -399,6 +451,7 @@ def run(args: argparse.Namespace) -> int:
     manifest = _manifest(args, time.perf_counter() - t0, git)
     manifest["files"] = ["results.json", "tables.txt", "paper_numbers.json"] + [f.name for f in figs]
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=2), binary=False)
+    ckpt.clear()  # every output is written: the results directory holds results only
     print(text)
     print(f"wrote {results_path}, {out / 'tables.txt'}, {len(figs)} figures and {out / 'manifest.json'}")
     return 0
