@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.special import logsumexp
+from sklearn.base import BaseEstimator
 from sklearn.decomposition import PCA
 from sklearn.mixture import GaussianMixture
 
@@ -21,7 +22,7 @@ from ..errors import DataError
 from ._inputs import check_fit_inputs, check_predict_X
 
 
-class LfD:
+class LfD(BaseEstimator):
     """Gaussian mixture regression of the controls on PCA-reduced features.
 
     A joint Gaussian mixture ``p(s, y) = Σ_k π_k N([s; y]; μ_k, Σ_k)`` is fitted by EM on
@@ -57,17 +58,6 @@ class LfD:
         self.n_pca = n_pca
         self.reg_covar = reg_covar
         self.random_state = random_state
-
-    def get_params(self, deep: bool = True) -> dict:
-        return {"n_components": self.n_components, "n_pca": self.n_pca, "reg_covar": self.reg_covar,
-                "random_state": self.random_state}
-
-    def set_params(self, **params: object) -> LfD:
-        for key, value in params.items():
-            if key not in self.get_params():
-                raise ValueError(f"invalid parameter {key!r} for LfD")
-            setattr(self, key, value)
-        return self
 
     def fit(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int] | None = None) -> LfD:
         """Fit the reduction and the joint mixture on (features, controls).

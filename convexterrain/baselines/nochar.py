@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 from sklearn.linear_model import LogisticRegression
 
 from ..errors import DataError
@@ -20,7 +21,7 @@ from ._inputs import check_fit_inputs, check_predict_X
 OUTPUTS = ("class", "expected")
 
 
-class NoChar:
+class NoChar(BaseEstimator):
     """Terrain classifier on raw features whose predicted class selects a demonstrated control.
 
     Classifier: L2-regularised multinomial logistic regression on the concatenated raw
@@ -54,16 +55,6 @@ class NoChar:
         self.C = C
         self.output = output
         self.max_iter = max_iter
-
-    def get_params(self, deep: bool = True) -> dict:
-        return {"C": self.C, "output": self.output, "max_iter": self.max_iter}
-
-    def set_params(self, **params: object) -> NoChar:
-        for key, value in params.items():
-            if key not in self.get_params():
-                raise ValueError(f"invalid parameter {key!r} for NoChar")
-            setattr(self, key, value)
-        return self
 
     def fit(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int] | None = None) -> NoChar:
         """Fit the terrain classifier and the per-terrain controls.

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.special import log_softmax, logsumexp
+from sklearn.base import BaseEstimator
 
 from ..errors import DataError
 from ..solvers import representation_learning
@@ -46,7 +47,7 @@ def window_means(X: np.ndarray, run_ids: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
-class SMAL:
+class SMAL(BaseEstimator):
     """Sequence features, modality-sparse terrain perception, HMM belief and state policy.
 
     Perception: ``V`` solves Eq. (3), min ‖X̃V − Z̃‖² + λ Σ_i Σ_j ‖v_i^j‖, on the windowed
@@ -84,16 +85,6 @@ class SMAL:
     def __init__(self, window: int = 10, lam: float = 1.0) -> None:
         self.window = window
         self.lam = lam
-
-    def get_params(self, deep: bool = True) -> dict:
-        return {"window": self.window, "lam": self.lam}
-
-    def set_params(self, **params: object) -> SMAL:
-        for key, value in params.items():
-            if key not in self.get_params():
-                raise ValueError(f"invalid parameter {key!r} for SMAL")
-            setattr(self, key, value)
-        return self
 
     def _check_params(self) -> None:
         if not isinstance(self.window, int | np.integer) or isinstance(self.window, bool) or self.window < 1:

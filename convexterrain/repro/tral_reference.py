@@ -29,6 +29,7 @@ import warnings
 from collections.abc import Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 from sklearn.ensemble import HistGradientBoostingRegressor
 from sklearn.linear_model import Ridge as _SkRidge
 
@@ -63,20 +64,8 @@ GRIDS: dict[str, list[dict]] = {
 }
 
 
-class _Reference:
-    """Shared parameter handling (``get_params`` / ``set_params`` as scikit-learn's)."""
-
-    _params: tuple[str, ...] = ()
-
-    def get_params(self, deep: bool = True) -> dict:
-        return {k: getattr(self, k) for k in self._params}
-
-    def set_params(self, **params: object) -> _Reference:
-        for key, value in params.items():
-            if key not in self._params:
-                raise ValueError(f"invalid parameter {key!r} for {type(self).__name__}")
-            setattr(self, key, value)
-        return self
+class _Reference(BaseEstimator):
+    """Shared input handling; parameters (``get_params`` / ``set_params``) from scikit-learn's base class."""
 
     def _fit_inputs(self, X: object, Y: object, terrain: object, modality_sizes: Sequence[int] | None):
         X, Y, classes, codes, sizes = check_fit_inputs(X, Y, terrain, modality_sizes)
@@ -128,8 +117,6 @@ class OracleMean(_Reference):
 class Ridge(_Reference):
     """Ridge regression of Y on X: min ‖X W + 1bᵀ − Y‖² + α‖W‖², the intercept b unpenalised."""
 
-    _params = ("alpha",)
-
     def __init__(self, alpha: float = 1.0) -> None:
         self.alpha = alpha
 
@@ -162,8 +149,6 @@ class GroupLasso(_Reference):
     ----------
     coef_ : (d, r) W.  selected_ : (m,) bool, the modalities with a nonzero block.
     """
-
-    _params = ("lam_ratio", "solver")
 
     def __init__(self, lam_ratio: float = 0.01, solver: str = "fast") -> None:
         self.lam_ratio = lam_ratio
@@ -208,8 +193,6 @@ class HistGB(_Reference):
     velocity: each control has its own model, so this changes no number of the tables and
     halves the cost.
     """
-
-    _params = ("max_iter", "learning_rate", "controls", "random_state")
 
     def __init__(self, max_iter: int = 100, learning_rate: float = 0.1, controls: tuple[int, ...] | None = None,
                  random_state: int = 0) -> None:
