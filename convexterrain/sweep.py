@@ -43,8 +43,6 @@ import itertools
 import json
 import math
 import os
-import platform
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -53,10 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
 from ._io import atomic_write
 from .data import TerrainDataset
 from .errors import DataError
+from .provenance import PACKAGES, git_revision, versions
 
 MANIFEST_FORMAT = "convexterrain.sweep/1"
 
@@ -263,29 +261,10 @@ def _drop_partial_line(path: Path) -> None:
             fh.truncate(data.rfind(b"\n") + 1)
 
 
-def _git_revision() -> str | None:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                             text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
-
 
 def manifest_path(results: Path) -> Path:
     return results.with_name(results.stem + ".manifest.json")
 
-
-def _versions() -> dict:
-    import scipy
-
-    v = {"convexterrain": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
-         "python": platform.python_version()}
-    for mod in ("cvxpy", "joblib", "distributed"):
-        m = sys.modules.get(mod)
-        if m is not None:
-            v[mod] = getattr(m, "__version__", "?")
-    return v
 
 
 class ResultsFile:
@@ -297,7 +276,8 @@ class ResultsFile:
         self.manifest = {"format": MANIFEST_FORMAT, "grid": grid.as_dict(), "dataset": repr(ds),
                          "dataset_sha256": dataset_fingerprint(ds), "columns": self.columns,
                          "fold_rule": "run ids permuted by numpy default_rng(seed), split into `folds` groups",
-                         "versions": _versions(), "git_revision": _git_revision(), "backend": backend}
+                         "versions": versions((*PACKAGES, "joblib", "distributed")),
+                         "git_revision": git_revision(), "backend": backend}
         self.done: set[str] = set()
         mpath = manifest_path(self.path)
         if self.path.exists():

@@ -10,7 +10,8 @@ run's arguments, so the results are those of an uninterrupted run (bit for bit w
 computation is deterministic, docs/reliability.md).
 
 ``OUT/checkpoint/manifest.json`` pins what the units depend on: the reproduction, its
-result-changing arguments, the package version and (for TRAL) the dataset's SHA-256.
+result-changing arguments, the package version, the git revision of the code (with
+``+dirty`` when tracked files differ from it) and (for TRAL) the dataset's SHA-256.
 A rerun whose pins differ refuses to mix the two runs with a :class:`DataError` naming the
 differences, unless ``fresh=True`` (``--fresh`` on the command line), which discards the
 old units. When the reproduction has written all its outputs it calls :meth:`clear`: a
@@ -38,6 +39,7 @@ from .. import __version__
 from .._io import atomic_write
 from ..data.results import load_npz, load_results
 from ..errors import DataError
+from ..provenance import git_revision
 
 FORMAT = "convexterrain.checkpoint/1"
 #: Arguments that change how a run is shown or scheduled, never its results; not pinned.
@@ -87,7 +89,7 @@ class Checkpoint:
     out : the reproduction's results directory.
     reproduction : its name (``"tral"``, ``"rtile"``, ``"pu"``).
     pins : what the units depend on, JSON-serialisable (see :func:`pins_from_args`); the
-        package version is added.
+        package version and the git revision (:func:`convexterrain.provenance.git_revision`) are added.
     fresh : discard units saved under other pins (or any pins) instead of refusing.
 
     Raises
@@ -99,8 +101,10 @@ class Checkpoint:
 
     def __init__(self, out: str | Path, reproduction: str, pins: Mapping, *, fresh: bool = False) -> None:
         self.dir = Path(out) / "checkpoint"
+        # The git revision is pinned too: units computed by other code must not be mixed with this
+        # code's. A "+dirty" revision cannot tell two sets of uncommitted edits apart (documented).
         self.manifest = {"format": FORMAT, "reproduction": reproduction, "package_version": __version__,
-                         "pins": _normalise(dict(pins))}
+                         "git_revision": git_revision(), "pins": _normalise(dict(pins))}
         path = self.dir / "manifest.json"
         if fresh:
             self.clear()

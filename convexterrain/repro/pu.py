@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import subprocess
 import time
 from pathlib import Path
 
@@ -31,11 +30,11 @@ from ..data.results import load_npz, load_results
 from ..errors import DataError
 from ..features.lidar_cells import ABLATIONS, LocalMap, Vocabulary
 from ..metrics import precision_recall_specificity, traversability_counts
+from ..provenance import git_revision, versions
 from ..sim.lidar import Lidar
 from ..sim.lidar_robot import ROBOTS
 from ..sim.lidar_track import record_track
 from ..sim.lidar_worlds import campus_scene, forest_scene
-from ..verification.cli_support import versions
 from ..verification.reports import write_json_atomic, write_text_atomic
 from .checkpoint import Checkpoint, pins_from_args
 from .pu_data import TrackMaps, stack_maps, track_maps
@@ -85,19 +84,6 @@ def evaluate(model, ablation: str, test: TrackMaps) -> dict[str, int]:
             tot[k] += v
     return tot
 
-
-def _git_revision() -> str | None:
-    """HEAD of the checkout this module runs from, ``+dirty`` with uncommitted changes; None outside git."""
-
-    def git(*cmd: str) -> str:
-        return subprocess.run(["git", *cmd], capture_output=True, text=True, timeout=5,
-                              cwd=Path(__file__).resolve().parent).stdout.strip()
-
-    try:
-        rev = git("rev-parse", "HEAD")
-        return (rev + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")) or None
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 def _top_view(scene, ij: np.ndarray, cell: float) -> np.ndarray:
@@ -205,7 +191,7 @@ def run_experiments(params: dict, seed: int, progress: bool = True, ckpt: Checkp
     results["manifest"] = {"command": "convexterrain reproduce pu", "seed": seed, "parameters": params,
                            "vocabulary": {"names": vocab.names, "increments": list(vocab.increments),
                                           "n_bins": list(vocab.n_bins), "size": vocab.size},
-                           "versions": versions(), "git_revision": _git_revision(),
+                           "versions": versions(), "git_revision": git_revision(),
                            "wall_time_s": round(time.perf_counter() - t0, 1)}
     return results, figure_maps
 

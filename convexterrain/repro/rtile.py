@@ -30,6 +30,7 @@ from ..data.results import load_results
 from ..errors import DataError
 from ..features.rover import angular_acceleration
 from ..planning.costs import EPSILON, LAMBDA_LE, RunningMidrange
+from ..provenance import git_revision, versions
 from ..report import format_table
 from ..sim.rover import INDOOR, OUTDOOR, Rover
 from ..sim.rover_world import RoverWorld
@@ -364,34 +365,8 @@ def draw_figures(results_path: Path, out: Path) -> list[Path]:
     return written
 
 
-def _git_state() -> tuple[str | None, bool | None]:
-    """(revision, whether tracked files differ from it), or Nones outside a git checkout."""
-    import subprocess
 
-    def git(*cmd: str) -> str | None:
-        try:
-            r = subprocess.run(["git", *cmd], capture_output=True, text=True, timeout=10, cwd=Path(__file__).parent)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return r.stdout.strip() if r.returncode == 0 else None
-
-    rev = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no")
-    return rev, (bool(status) if status is not None else None)
-
-
-def _manifest(args: argparse.Namespace, seconds: float, git: tuple[str | None, bool | None]) -> dict:
-    import platform
-    import sys
-    from importlib import metadata
-
-    versions = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for pkg in ("numpy", "scipy", "matplotlib"):
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            pass
-    rev, dirty = git
+def _manifest(args: argparse.Namespace, seconds: float, rev: str | None) -> dict:
     from .rtile_agent import BOUNDS, MIN_PIXELS, MIN_SEGMENT, MIN_SUBPIXELS, N_NEW, R0
 
     return {
@@ -401,8 +376,7 @@ def _manifest(args: argparse.Namespace, seconds: float, git: tuple[str | None, b
         "inference": args.inference,
         "reps": args.reps,
         "git_revision": rev,
-        "git_dirty": dirty,
-        "versions": versions,
+        "versions": versions(),
         "seconds": round(seconds, 1),
         "parameters": {
             "bounds": BOUNDS,
@@ -420,7 +394,7 @@ def _manifest(args: argparse.Namespace, seconds: float, git: tuple[str | None, b
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    git = _git_state()  # before the results (possibly tracked files) are rewritten
+    rev = git_revision()  # before the results (possibly tracked files) are rewritten
     out = Path(args.out or "paper_repro/rtile/results")
     if args.reps is None:
         args.reps = 1 if args.quick else 5
@@ -448,7 +422,7 @@ def run(args: argparse.Namespace) -> int:
     text = tables_text(res, summary)
     atomic_write(out / "tables.txt", lambda fh: fh.write(text + "\n"), binary=False)
     figs = draw_figures(results_path, out)
-    manifest = _manifest(args, time.perf_counter() - t0, git)
+    manifest = _manifest(args, time.perf_counter() - t0, rev)
     manifest["files"] = ["results.json", "tables.txt", "paper_numbers.json"] + [f.name for f in figs]
     atomic_write(out / "manifest.json", lambda fh: json.dump(manifest, fh, indent=2), binary=False)
     ckpt.clear()  # every output is written: the results directory holds results only

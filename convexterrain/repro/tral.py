@@ -40,13 +40,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import subprocess
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +54,7 @@ from ..data import TerrainDataset
 from ..data.results import load_results
 from ..estimators import TRAL
 from ..metrics import per_run_scores
+from ..provenance import git_revision, versions
 from ..sim.run import simulate_run
 from .cache import default_dataset
 from .checkpoint import Checkpoint, array_digest, pins_from_args
@@ -123,29 +120,6 @@ def quick_dataset(ds: TerrainDataset, runs_per_terrain: int, columns_per_modalit
                           run_ids=ds.run_ids[rows], control_names=ds.control_names,
                           meta={"quick_subset_of": {k: ds.meta.get(k) for k in ("sim_version", "seed")}})
 
-
-def git_revision() -> str | None:
-    """The repository's HEAD commit when run from a git checkout, else None."""
-    try:
-        here = Path(__file__).resolve().parent
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=here, capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    if out.returncode != 0:
-        return None
-    return out.stdout.strip() + ("+uncommitted" if dirty.stdout.strip() else "")
-
-
-def versions() -> dict:
-    out = {"python": sys.version.split()[0], "platform": platform.platform(), "cpu_count": os.cpu_count()}
-    for pkg in ("convexterrain", "numpy", "scipy", "scikit-learn", "cvxpy", "clarabel", "opencv-python-headless",
-                "matplotlib"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = None
-    return out
 
 
 def lambda_sweep(ds: TerrainDataset, cfg: TRALConfig, seed: int, n_folds: int) -> list[dict]:

@@ -167,6 +167,19 @@ def test_other_pins_refuse_and_fresh_discards(tmp_path):
     assert fresh.resumed == 0 and "u" not in fresh
 
 
+def test_units_of_other_code_refuse(tmp_path, monkeypatch):
+    # Units computed at one git revision are not mixed with another revision's (the pin is the revision).
+    import convexterrain.repro.checkpoint as checkpoint
+
+    monkeypatch.setattr(checkpoint, "git_revision", lambda: "a" * 40)
+    Checkpoint(tmp_path, "t", pins_from_args(_args())).save("u", 1)
+    assert Checkpoint(tmp_path, "t", pins_from_args(_args())).resumed == 1
+    monkeypatch.setattr(checkpoint, "git_revision", lambda: "b" * 40)
+    with pytest.raises(DataError, match="different run") as exc:
+        Checkpoint(tmp_path, "t", pins_from_args(_args()))
+    assert f"git_revision: {'a' * 40!r} -> {'b' * 40!r}" in str(exc.value)
+
+
 def test_a_killed_write_and_damaged_units(tmp_path):
     ck = Checkpoint(tmp_path, "t", {})
     (ck.dir / ".tmp-abc.npz").write_bytes(b"half a unit")  # what SIGKILL during a save leaves
