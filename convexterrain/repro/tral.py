@@ -315,10 +315,12 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     ds, cfg, n_folds, unfamiliar_folds = _setup(args)
     if args.difficulty_only:
-        run_sweep(out, bool(args.quick), cfg, n_folds, args.seed, args.jobs, args.quiet)
+        ckpt = Checkpoint(out, "tral", pins_from_args(args), fresh=getattr(args, "fresh", False))
+        run_sweep(out, bool(args.quick), cfg, n_folds, args.seed, args.jobs, args.quiet, ckpt)
         summarise_sweep(out)
         sweep_paired(out)
         sweep_figure(out)
+        ckpt.clear()
         print(f"difficulty sweep in {out} ({time.perf_counter() - started:.0f} s)")
         return 0
     quick = bool(args.quick)
@@ -361,7 +363,7 @@ def run(args: argparse.Namespace) -> int:
             for i in todo:
                 finished(i, _run_task(tasks[i]))
     if not (args.no_difficulty or args.only):
-        run_sweep(out, quick, cfg, n_folds, args.seed, args.jobs, args.quiet)
+        run_sweep(out, quick, cfg, n_folds, args.seed, args.jobs, args.quiet, ckpt)
     else:
         for name in ("sweep_runs.csv", "sweep_fits.csv", "sweep.csv", "sweep_paired.csv", "sweep.png"):
             (out / name).unlink(missing_ok=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from tqdm import tqdm
 from .._io import atomic_write
 from ..data import TerrainDataset
 from .cache import cache_dir, cached_dataset
+from .checkpoint import Checkpoint
 from .terrain_dataset import SIM_VERSION, _mp_context, default_jobs, simulate_dataset
 from .tral_difficulty import DATASET, LEVELS, QUICK_COLUMNS, QUICK_DATASET, QUICK_LEVELS
 from .tral_difficulty import METHODS as SWEEP_METHODS
@@ -96,28 +98,35 @@ def run_sweep_fold(level: int, split: Split, quick: bool, cfg: TRALConfig, seed:
 
 
 def run_sweep(out: Path, quick: bool, cfg: TRALConfig, n_folds: int, seed: int, jobs: int = 1,
-              quiet: bool = False) -> None:
-    """Every fold of every level; ``sweep_runs.csv`` / ``sweep_fits.csv`` are rewritten after each fold."""
+              quiet: bool = False, ckpt: Checkpoint | None = None) -> None:
+    """Every fold of every level; ``sweep_runs.csv`` / ``sweep_fits.csv`` are rewritten after each fold.
+
+    With ``ckpt`` each finished fold is also a checkpoint unit (``sweep-LEVEL-PROTOCOL-FOLD``),
+    so a rerun of an interrupted sweep computes only the folds it had not finished.
+    """
     tasks = sweep_tasks(quick, n_folds, seed)
+    keys = [f"sweep-{lv}-{sp.protocol}-{sp.fold}" for lv, sp in tasks]
     done: dict[int, FoldResult] = {}
+    if ckpt is not None:
+        done = {i: FoldResult(**ckpt.load(k)[0]) for i, k in enumerate(keys) if k in ckpt}
 
-    def save() -> None:
-        write_csv(out / "sweep_runs.csv", [r for i in sorted(done) for r in done[i].runs])
-        write_csv(out / "sweep_fits.csv", [f for i in sorted(done) for f in done[i].fits])
+    def finished(i: int, res: FoldResult) -> None:
+        # Kept as a resumed run will load it, so an interrupted and an uninterrupted sweep write the same files.
+        done[i] = res if ckpt is None else FoldResult(**ckpt.save(keys[i], asdict(res))[0])
+        write_csv(out / "sweep_runs.csv", [r for j in sorted(done) for r in done[j].runs])
+        write_csv(out / "sweep_fits.csv", [f for j in sorted(done) for f in done[j].fits])
+        bar.update()
 
-    with tqdm(total=len(tasks), desc="difficulty sweep", unit="fold", disable=quiet) as bar:
-        if jobs > 1:
+    todo = [i for i in range(len(tasks)) if i not in done]
+    with tqdm(total=len(tasks), initial=len(done), desc="difficulty sweep", unit="fold", disable=quiet) as bar:
+        if jobs > 1 and len(todo) > 1:
             with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as pool:
-                futures = {pool.submit(run_sweep_fold, lv, sp, quick, cfg, seed): i for i, (lv, sp) in enumerate(tasks)}
+                futures = {pool.submit(run_sweep_fold, *tasks[i], quick, cfg, seed): i for i in todo}
                 for fut in as_completed(futures):
-                    done[futures[fut]] = fut.result()
-                    save()
-                    bar.update()
+                    finished(futures[fut], fut.result())
         else:
-            for i, (lv, sp) in enumerate(tasks):
-                done[i] = run_sweep_fold(lv, sp, quick, cfg, seed)
-                save()
-                bar.update()
+            for i in todo:
+                finished(i, run_sweep_fold(*tasks[i], quick, cfg, seed))
 
 
 def sweep_paired(out: Path) -> list[dict]:

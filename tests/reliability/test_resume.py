@@ -88,6 +88,16 @@ def test_tral_resumes_after_sigint(tmp_path):
     assert len(_csv_without_times(out / "fits.csv")) == len(_csv_without_times(ref / "fits.csv")) > 0
 
 
+def test_tral_difficulty_sweep_resumes_after_sigint(tmp_path):
+    out, ref = tmp_path / "out", tmp_path / "ref"
+    left, err = interrupt_then_resume(["reproduce", "tral", "--quick", "--difficulty-only", "--quiet"], out, ref,
+                                      signal.SIGINT)
+    assert all(k.startswith("sweep-") for k in left) and f"resuming from {len(left)} finished units" in err
+    for name in ("sweep_runs.csv", "sweep_fits.csv", "sweep.csv"):
+        assert _csv_without_times(out / name) == _csv_without_times(ref / name), name
+    assert len(_csv_without_times(out / "sweep_runs.csv")) > 0
+
+
 def test_rtile_resumes_after_sigterm_and_refuses_other_arguments(tmp_path):
     out, ref = tmp_path / "out", tmp_path / "ref"
     argv = ["reproduce", "rtile", "--quick", "--no-progress"]
