@@ -202,20 +202,147 @@ def bench_tral(n: int, width: int, repeats: int, slow: bool) -> list[Row]:
     return rows
 
 
-def bench_scaling(ns: list[int], width: int, chunk_rows: int) -> list[Row]:
-    entries = []
+class _PeakRSS:
+    """Peak resident memory of this process while the block runs, sampled every 20 ms from
+    /proc/self/status (Linux): anonymous memory (what the process allocated) and file-backed
+    pages (a memmap's pages held in the page cache, clean and reclaimable without swap) apart.
+    Elsewhere both stay NaN. tracemalloc sees neither BLAS's buffers nor a memmap's pages."""
+
+    def __init__(self) -> None:
+        self.anon_mb = self.file_mb = float("nan")
+
+    @staticmethod
+    def _read() -> tuple[float, float] | None:
+        try:
+            with open("/proc/self/status") as fh:
+                kb = {k: float(v.split()[0]) for k, v in (ln.split(":", 1) for ln in fh) if k in ("RssAnon", "RssFile")}
+            return kb["RssAnon"] / 1024, kb["RssFile"] / 1024
+        except (OSError, KeyError, ValueError):
+            return None
+
+    def __enter__(self) -> _PeakRSS:
+        import threading
+
+        self._stop = threading.Event()
+        first = self._read()
+        if first is None:
+            return self
+        self.anon_mb, self.file_mb = first
+
+        def sample() -> None:
+            while not self._stop.wait(0.02):
+                now = self._read()
+                if now is not None:
+                    self.anon_mb, self.file_mb = max(self.anon_mb, now[0]), max(self.file_mb, now[1])
+
+        self._thread = threading.Thread(target=sample, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if hasattr(self, "_thread"):
+            self._thread.join()
+
+
+def _scaling_model(width: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """The model of :func:`~convexterrain.data.synthetic.make_tral_instance` (10 modalities of
+    ``width``, the first 4 informative, c = 5, r = 2) with its parameters drawn once, so that
+    rows can be generated chunk by chunk, for any n, without holding X."""
+    rng = np.random.default_rng(seed)
+    d_inf, c, r = 4 * width, 5, 2
+    return {"means": rng.standard_normal((c, d_inf)), "w": 0.1 * rng.standard_normal((d_inf, r)),
+            "b": rng.uniform(0.2, 1.5, (c, r))}
+
+
+def _fill_rows(model: dict[str, np.ndarray], X: np.ndarray, Y: np.ndarray, Z: np.ndarray, chunk_rows: int,
+               seed: int = 0, progress: str | None = None) -> None:
+    """Rows of ``model`` written into X (n, d), Y (n, r), Z (n, c) (arrays or memmaps), one
+    chunk at a time from its own random stream (SeedSequence([seed, k]))."""
+    means, w, b = model["means"], model["w"], model["b"]
+    c, d_inf = means.shape
+    starts = range(0, X.shape[0], chunk_rows)
+    if progress:
+        from tqdm import tqdm
+
+        starts = tqdm(starts, desc=progress, unit="chunk")
+    for k, a in enumerate(starts):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
+        m = min(chunk_rows, X.shape[0] - a)
+        labels = rng.integers(0, c, m)
+        x = rng.standard_normal((m, X.shape[1]))
+        x[:, :d_inf] += means[labels]
+        X[a : a + m] = x
+        Y[a : a + m] = b[labels] + x[:, :d_inf] @ w + 0.1 * rng.standard_normal((m, w.shape[1]))
+        Z[a : a + m] = 0.0
+        Z[a + np.arange(m), labels] = 1.0
+
+
+def _scaling_row(n: int, X, Y, Z, width: int, lam: float, chunk_rows: int, extra: str) -> tuple:
+    """(label, total seconds, F, peak anon MB, note): the one pass and the solve on its statistics, timed apart."""
+    sizes = (width,) * 10
+    with _PeakRSS() as rss:
+        t0 = time.perf_counter()
+        stats = SufficientStatistics.from_arrays(X, Y, Z, chunk_rows=chunk_rows, progress=n >= 10**6)
+        t_pass = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = solve(TRALProblem(stats.least_squares_data(), sizes, lam, lam), "fast", tol=1e-6, max_iter=500)
+        t_solve = time.perf_counter() - t0
+    note = (f"one pass {t_pass:.3g} s + solve on the statistics {t_solve:.3g} s ({res.n_iter} outer iterations, "
+            f"{res.status}); peak RSS {rss.anon_mb:.0f} MB anonymous + {rss.file_mb:.0f} MB file-backed; {extra}")
+    return (f"n = {n}", t_pass + t_solve, res.objective, rss.anon_mb, note)
+
+
+def bench_scaling(ns: list[int], width: int, chunk_rows: int, memmap_ns: tuple[int, ...] = (),
+                  memmap_dtype: str = "float64") -> list[Row]:
+    """Fit time versus n through the chunked statistics, the pass and the solve timed apart.
+
+    Every n draws its rows from one model (:func:`_scaling_model`) with λ scaled with n (the
+    same per-sample penalty), so the solve on the statistics meets a similar problem at every
+    n and "fit time grows only through the one pass" can be read off the two columns. The
+    ``memmap_ns`` rows are written in chunks to a numpy memmap in a temporary directory
+    (``tempfile``: set TMPDIR to choose the disk), checked for free space first and deleted
+    afterwards; only the pass reads it. ``memmap_dtype="float32"`` halves the file; each
+    chunk is widened to float64 before its products (:meth:`SufficientStatistics.update`).
+    Peak memory is RSS (:class:`_PeakRSS`), the "peak MB" column its anonymous part.
+    """
+    import shutil
+    import tempfile
+
+    model = _scaling_model(width)
+    d, entries = 10 * width, []
     for n in ns:
-        X, Y, Z, sizes = _tral_instance(n, width)
-
-        def fit(X=X, Y=Y, Z=Z, sizes=sizes, lam=0.1 * n / ns[0]):
-            stats = SufficientStatistics.from_arrays(X, Y, Z, chunk_rows=chunk_rows)
-            return solve(TRALProblem(stats.least_squares_data(), sizes, lam, lam), "fast", tol=1e-6, max_iter=500)
-
-        t, res, peak = _measure(fit, 1)
-        t_pass, _, _ = _measure(lambda X=X, Y=Y, Z=Z: SufficientStatistics.from_arrays(X, Y, Z, chunk_rows), 1)
-        entries.append((f"n = {n}", t, res.objective, peak, f"one pass {t_pass:.3g} s; {res.status}; "
-                        "λ scaled with n (same per-sample penalty)"))
-    rows = _finish(f"fit time versus n (chunked statistics, d = {10 * width}, {chunk_rows} rows per chunk)",
+        X, Y, Z = np.empty((n, d)), np.empty((n, 2)), np.empty((n, 5))
+        _fill_rows(model, X, Y, Z, chunk_rows)
+        entries.append(_scaling_row(n, X, Y, Z, width, 0.1 * n / ns[0], chunk_rows, "in memory"))
+        del X, Y, Z
+    for n in memmap_ns:
+        itemsize = np.dtype(memmap_dtype).itemsize
+        need = n * (d + 7) * itemsize
+        tmp = tempfile.gettempdir()
+        free = shutil.disk_usage(tmp).free
+        if free < 1.1 * need:
+            entries.append((f"n = {n}", float("nan"), float("nan"), 0.0, f"memmap not run: needs {need / 2**30:.1f} "
+                            f"GiB, {free / 2**30:.1f} GiB free in the temporary directory (set TMPDIR)"))
+            continue
+        folder = Path(tempfile.mkdtemp(prefix="convexterrain-bench-", dir=tmp))
+        try:
+            arrays = [np.lib.format.open_memmap(folder / f"{k}.npy", mode="w+", dtype=memmap_dtype, shape=(n, w))
+                      for k, w in (("X", d), ("Y", 2), ("Z", 5))]
+            t0 = time.perf_counter()
+            _fill_rows(model, *arrays, chunk_rows, progress=f"writing the {n} x {d} memmap")
+            for a in arrays:
+                a.flush()
+            t_write = time.perf_counter() - t0
+            del arrays
+            X, Y, Z = (np.load(folder / f"{k}.npy", mmap_mode="r") for k in ("X", "Y", "Z"))
+            entries.append(_scaling_row(n, X, Y, Z, width, 0.1 * n / ns[0], chunk_rows,
+                                        f"{memmap_dtype} memmap of {need / 2**30:.1f} GiB (written in {t_write:.0f} s, "
+                                        "not counted; read back partly from the page cache)"))
+            del X, Y, Z
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+    rows = _finish(f"fit time versus n (chunked statistics, d = {d}, {chunk_rows} rows per chunk)",
                    entries, f"n = {ns[0]}")
     for r in rows:
         r.agrees = None  # different problems: nothing to agree on
@@ -306,7 +433,7 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
             # Seconds, not minutes: the test suite runs this (tests/test_bench.py).
             ("Eq. (3)", lambda: bench_eq3(400, reps, slow=False, peers=False, shrink=4)),
             ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
-            ("scaling", lambda: bench_scaling([500, 2000], 3, 500)),
+            ("scaling", lambda: bench_scaling([500, 2000], 3, 500, memmap_ns=(3000,))),
             ("path", lambda: bench_path(300, 3, 3, time_limit=5.0)),
             ("predict", lambda: bench_predict(3, 20_000, reps)),
         ]
@@ -314,7 +441,7 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
         plan = [
             ("Eq. (3)", lambda: bench_eq3(4000, reps, slow=True)),
             ("full TRAL", lambda: bench_tral(4000, 100, 1, slow=True)),
-            ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536)),
+            ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536, memmap_ns=(4_000_000,))),
             ("path", lambda: bench_path(4000, 20, 20, time_limit=120.0)),
             ("predict", lambda: bench_predict(50, 1_000_000, reps)),
         ]

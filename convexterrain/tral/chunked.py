@@ -21,9 +21,20 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from .._validation import as_float_matrix, check_rows
+from .._validation import as_float_matrix, check_numeric_dtype, check_rows
 from ..errors import DataError
 from .stats import LeastSquaresData
+
+
+def _width(a: object, name: str, allow_1d: bool = False) -> int:
+    """Columns of a batch (1 for a 1-D one where allowed); a malformed batch raises the usual DataError."""
+    check_numeric_dtype(a, name)
+    shape = np.shape(a)
+    if allow_1d and len(shape) == 1:
+        return 1
+    if len(shape) != 2:
+        as_float_matrix(a, name, allow_1d=allow_1d)  # raises, naming the shape
+    return int(shape[1])
 
 
 @dataclass(eq=False)
@@ -42,6 +53,7 @@ class SufficientStatistics:
     x_sum: np.ndarray = field(init=False)
     y_sum: np.ndarray = field(init=False)
     z_sum: np.ndarray = field(init=False)
+    _buffers: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.gram = np.zeros((self.d, self.d))
@@ -50,38 +62,77 @@ class SufficientStatistics:
         self.x_sum, self.y_sum, self.z_sum = np.zeros(self.d), np.zeros(self.r), np.zeros(self.c)
 
     def update(self, X: object, Y: object, Z: object) -> SufficientStatistics:
-        """Add one batch of rows (validated like every other entry point)."""
-        X = as_float_matrix(X, "X batch")
-        Y = as_float_matrix(Y, "Y batch", allow_1d=True)
-        Z = as_float_matrix(Z, "Z batch", allow_1d=True)
-        check_rows(Y, X.shape[0], "Y batch")
-        check_rows(Z, X.shape[0], "Z batch")
-        if X.shape[1] != self.d or Z.shape[1] != self.c or Y.shape[1] != self.r:
-            raise DataError(
-                f"batch shapes X {X.shape}, Y {Y.shape}, Z {Z.shape} do not match "
-                f"d = {self.d}, r = {self.r}, c = {self.c}"
-            )
-        self.n += X.shape[0]
-        self.gram += X.T @ X
-        self.xtz += X.T @ Z
-        self.xty += X.T @ Y
-        self.zz += float(np.sum(Z * Z))
-        self.yy += float(np.sum(Y * Y))
-        self.x_sum += X.sum(axis=0)
+        """Add one batch of rows, validated like every other entry point.
+
+        float32 and float64 batches are read as they are (a memmap chunk is not copied);
+        float32 is widened to float64 one batch at a time, because sums over millions of
+        rows in float32 would lose about half the digits of G. The finite check is fused
+        into the products: diag(XᵀX) = Σ x² over each column is NaN or inf exactly when a
+        column holds a NaN, an inf or a value whose square overflows (all terms are ≥ 0,
+        nothing cancels), and likewise ‖Y‖², ‖Z‖², so no separate pass over the batch
+        (np.isfinite cost 30 % of a chunk's XᵀX) is needed; only a batch that fails it is
+        examined again, to name the problem. A refused batch leaves the sums unchanged.
+        """
+        X = self._batch(X, "X batch", self.d)
+        n = X.shape[0]
+        Y = self._batch(Y, "Y batch", self.r, allow_1d=True)
+        Z = self._batch(Z, "Z batch", self.c, allow_1d=True)
+        check_rows(Y, n, "Y batch")
+        check_rows(Z, n, "Z batch")
+        gram = X.T @ X
+        # One product for XᵀZ, XᵀY and the column sums of X: [Z | Y | 1] (n × (c + r + 1)).
+        right = np.empty((n, self.c + self.r + 1))
+        right[:, : self.c], right[:, self.c : self.c + self.r], right[:, -1] = Z, Y, 1.0
+        cross = X.T @ right
+        zz, yy = float(np.einsum("ij,ij->", Z, Z)), float(np.einsum("ij,ij->", Y, Y))
+        if not (np.all(np.isfinite(np.diagonal(gram))) and np.isfinite(zz) and np.isfinite(yy)):
+            for a, name in ((X, "X batch"), (Y, "Y batch"), (Z, "Z batch")):
+                as_float_matrix(a, name)  # names the NaN or inf
+            raise DataError("a batch has entries whose squares overflow float64 (beyond about 1e154); rescale the "
+                            "data (e.g. standardise the features)")
+        self.n += n
+        self.gram += gram
+        self.xtz += cross[:, : self.c]
+        self.xty += cross[:, self.c : self.c + self.r]
+        self.x_sum += cross[:, -1]
+        self.zz += zz
+        self.yy += yy
         self.y_sum += Y.sum(axis=0)
         self.z_sum += Z.sum(axis=0)
         return self
+
+    def _batch(self, a: object, name: str, width: int, allow_1d: bool = False) -> np.ndarray:
+        """A batch as a 2-D float64 array, without copying float64 input and without the
+        finite check (fused into :meth:`update`); dtype, shape and emptiness checked here."""
+        check_numeric_dtype(a, name)
+        arr = a if isinstance(a, np.ndarray) else np.asarray(a)
+        if arr.dtype not in (np.float64, np.float32):
+            return as_float_matrix(arr, name, allow_1d=allow_1d)  # ints, bools, objects: the general rule
+        if allow_1d and arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2 or arr.size == 0:
+            return as_float_matrix(arr, name, allow_1d=allow_1d)  # raises the usual shape / emptiness error
+        if arr.shape[1] != width:
+            raise DataError(f"{name} has {arr.shape[1]} columns, expected {width} (d = {self.d}, r = {self.r}, "
+                            f"c = {self.c})")
+        if arr.dtype == np.float64:
+            return arr
+        # float32: widened into a buffer per argument, reused across batches (a fresh 250 MB
+        # array per chunk cost more in page faults than the cast itself).
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape[0] < arr.shape[0] or buf.shape[1] != arr.shape[1]:
+            buf = self._buffers[name] = np.empty(arr.shape)
+        out = buf[: arr.shape[0]]
+        np.copyto(out, arr)
+        return out
 
     @classmethod
     def from_batches(cls, batches: Iterable[tuple[object, object, object]]) -> SufficientStatistics:
         """One pass over an iterable of (X, Y, Z) row batches."""
         stats = None
         for X, Y, Z in batches:
-            X = as_float_matrix(X, "X batch")
-            Y = as_float_matrix(Y, "Y batch", allow_1d=True)
-            Z = as_float_matrix(Z, "Z batch", allow_1d=True)
-            if stats is None:
-                stats = cls(X.shape[1], Z.shape[1], Y.shape[1])
+            if stats is None:  # the widths from the first batch; update() validates every batch
+                stats = cls(_width(X, "X batch"), _width(Z, "Z batch", True), _width(Y, "Y batch", True))
             stats.update(X, Y, Z)
         if stats is None:
             raise DataError("no batches: the iterable of (X, Y, Z) row batches was empty")
