@@ -20,7 +20,14 @@ from collections.abc import Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from ._validation import as_float_matrix, check_magnitude, check_modality_sizes, check_rows, encode_terrain
+from ._validation import (
+    as_float_matrix,
+    check_magnitude,
+    check_modality_sizes,
+    check_numeric_dtype,
+    check_rows,
+    encode_terrain,
+)
 from .errors import DataError
 from .solvers import Fast, Solver, SolverResult, make_solver
 from .solvers.fast_vstep import VStepState
@@ -288,24 +295,37 @@ class TRAL(BaseEstimator):
             raise DataError(f"X has {X.shape[1]} features but the model was fitted with {self.n_features_in_}")
         return X
 
-    def predict(self, X: object) -> np.ndarray:
-        """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept), (n, r).
+    def _readout(self) -> _Readout:
+        """The fused read-out of the fitted attributes, rebuilt when one of them is reassigned
+        (a refit, a model file load, a ``set_params(fit_intercept=...)``). Attributes changed
+        in place (``est.V_[0] = 1``) are not seen: assign new arrays instead."""
+        if not hasattr(self, "V_"):
+            raise DataError("this TRAL instance is not fitted yet; call fit first")
+        mode = self._intercept_mode()
+        sources = (self.V_, self.U_, self.intercept_, self.x_mean_, self.y_mean_)
+        cached = self.__dict__.get("_readout_cache")
+        if cached is None or cached.mode != mode or any(x is not y for x, y in zip(cached.sources, sources)):
+            cached = self._readout_cache = _Readout.build(*sources, mode)
+        return cached
 
-        For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem).
+    def predict(self, X: object) -> np.ndarray:
+        """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept): (n, r) for frames X (n, d),
+        (r,) for one frame x (d,).
+
+        For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem). One
+        product with the precomputed VU (:class:`_Readout`); float32 frames are read as
+        they are, block by block (:data:`PREDICT_BLOCK_ROWS`).
         """
-        X = self._check_fitted_x(X)
-        if self._intercept_mode() == "centre":
-            return (X - self.x_mean_) @ self.V_ @ self.U_ + self.y_mean_
-        return self.decision_function(X) @ self.U_
+        return self._readout().apply(X, "controls", self.n_features_in_)
 
     def decision_function(self, X: object) -> np.ndarray:
-        """Terrain scores ``Vᵀx`` plus the intercept, (n, c)."""
-        X = self._check_fitted_x(X)
-        return X @ self.V_ + self.intercept_
+        """Terrain scores ``Vᵀx`` plus the intercept: (n, c), or (c,) for one frame (d,)."""
+        return self._readout().apply(X, "scores", self.n_features_in_)
 
     def predict_terrain(self, X: object) -> np.ndarray:
-        """Terrain label of the largest score, (n,)."""
-        return self.classes_[np.argmax(self.decision_function(X), axis=1)]
+        """Terrain label of the largest score: (n,), or one label for one frame (d,)."""
+        idx = self._readout().apply(X, "terrain", self.n_features_in_)
+        return self.classes_[idx]
 
     def score(self, X: object, Y: object) -> float:
         """Coefficient of determination R² of the controls (scikit-learn's regressor score)."""
@@ -333,3 +353,97 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
         return a / s if s > 0 else np.full_like(a, np.nan)
 
     return {"terrain": normalise(terrain), "behavior": normalise(behavior)}
+
+
+#: Rows per block of batch prediction: a float32 block widened to float64 and the block's
+#: outputs stay in cache, and the finite check runs on each block's outputs.
+PREDICT_BLOCK_ROWS = 4096
+
+
+class _Readout:
+    """Controls, terrain scores and a finite check in one matrix (the fitted model at prediction).
+
+    ``WT`` (r + 1 + c, d) stacks (VU)ᵀ, a row of ones and Vᵀ, ``bias`` the matching
+    offsets, so that ``WT x + bias`` is [ŷ; Σx; ẑ]. Controls use rows 0..r, scores rows
+    r..r+c: each is a contiguous slice whose product also gives Σ_l x_l. That sum is NaN or
+    ±inf whenever x holds a NaN or an inf (its weights are ones, so no BLAS can skip them as
+    zeros, which a zeroed modality's rows of V would allow), so checking the few outputs
+    replaces a pass of ``np.isfinite`` over the frames; only a frame that fails is examined
+    again, to name the problem. The product is taken as ``WT @ Xᵀ``: with X (n, d) in rows
+    that is a short-and-wide GEMM, which OpenBLAS runs near memory bandwidth, while
+    ``X @ W`` with 3–8 columns ran 2–3× slower (bench.py, prediction section).
+    """
+
+    __slots__ = ("WT", "bias", "r", "c", "mode", "sources")
+
+    @classmethod
+    def build(cls, V: np.ndarray, U: np.ndarray, intercept: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray,
+              mode: str) -> _Readout:
+        self = cls()
+        (d, c), r = V.shape, U.shape[1]
+        W_y = V @ U
+        # "centre": ŷ = (x − x̄)VU + ȳ; otherwise ŷ = (xV + b)U.
+        b_y = y_mean - x_mean @ W_y if mode == "centre" else intercept @ U
+        self.WT = np.empty((r + 1 + c, d))
+        self.WT[:r], self.WT[r], self.WT[r + 1 :] = W_y.T, 1.0, V.T
+        self.bias = np.concatenate([b_y, [0.0], intercept])
+        self.r, self.c, self.mode, self.sources = r, c, mode, (V, U, intercept, x_mean, y_mean)
+        return self
+
+    def apply(self, X: object, what: str, d: int) -> np.ndarray:
+        """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or one frame (d,)."""
+        X = _frames(X, d)
+        rows = slice(0, self.r + 1) if what == "controls" else slice(self.r, self.r + 1 + self.c)
+        W, b = self.WT[rows], self.bias[rows]
+        keep = slice(0, self.r) if what == "controls" else slice(1, None)
+        if X.ndim == 1:
+            out = W @ X
+            out += b
+            if not np.isfinite(out).all():
+                _refuse(X, 0)
+            return out[keep] if what != "terrain" else int(np.argmax(out[keep]))
+        n = X.shape[0]
+        result = np.empty(n, dtype=np.intp) if what == "terrain" else np.empty((n, self.r if what == "controls" else self.c))
+        for a in range(0, n, PREDICT_BLOCK_ROWS):
+            block = X[a : a + PREDICT_BLOCK_ROWS]
+            out = W @ block.T  # (k, rows); a float32 block is widened here, one block at a time
+            out += b[:, None]
+            if not np.isfinite(out).all():
+                _refuse(block, a)
+            if what == "terrain":
+                result[a : a + PREDICT_BLOCK_ROWS] = np.argmax(out[keep], axis=0)
+            else:
+                result[a : a + PREDICT_BLOCK_ROWS] = out[keep].T
+        return result
+
+
+def _frames(X: object, d: int) -> np.ndarray:
+    """Frames as a float array (n, d) or one frame (d,), without copying float32 / float64
+    input and without the finite check (done on the outputs, :class:`_Readout`)."""
+    if isinstance(X, np.ndarray) and X.dtype in (np.float64, np.float32):
+        X = np.asarray(X)  # a memmap or a matrix as a plain view, no copy
+    else:
+        check_numeric_dtype(X, "X")  # strings, complex, dates, sparse: the general rule and its messages
+        try:
+            X = np.asarray(X, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise DataError(f"X must be numeric, got {type(X).__name__}: {exc}") from None
+    if X.ndim not in (1, 2):
+        raise DataError(f"X must be one frame (d,) or frames (n, d), got shape {X.shape}")
+    if X.size == 0:
+        raise DataError(f"X is empty (shape {X.shape})")
+    if X.shape[-1] != d:
+        one = " (a 1-D X is one frame)" if X.ndim == 1 else ""
+        raise DataError(f"X has {X.shape[-1]} features but the model was fitted with {d}{one}")
+    return X
+
+
+def _refuse(block: np.ndarray, first_row: int) -> None:
+    """Name what made a block's outputs non-finite: NaN / inf frames, or an overflow."""
+    finite = np.isfinite(block)
+    if not finite.all():
+        rows = np.flatnonzero(~finite.all(axis=-1)) if block.ndim == 2 else np.zeros(1, int)
+        where = f" (first in row {first_row + int(rows[0])})" if block.ndim == 2 else ""
+        raise DataError(f"X contains {int(finite.size - np.count_nonzero(finite))} NaN or Inf value(s){where}")
+    raise DataError("X has entries so large that the predictions overflow float64; rescale it as the training "
+                    "features were")

@@ -33,8 +33,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..errors import DataError
+from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.problem import TRALProblem
 from .base import Solver
+from .fast_gap import Gap, GramFactor, u_step_gap, v_step_gap
 from .linalg import (
     DENSE_MEMORY_BUDGET,
     PSD_RCOND,
@@ -83,9 +86,28 @@ def _v_step_dense(G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarr
     return solve_psd(K, rhs.ravel(order="F")).reshape((d, c), order="F")
 
 
+class _PreconditionerBlock:
+    """(d × d) block of the PCG preconditioner: Cholesky, or the pseudo-inverse (eigh, cut at
+    :data:`~convexterrain.solvers.linalg.PSD_RCOND`) when the block is singular."""
+
+    def __init__(self, P: np.ndarray) -> None:
+        self.chol = None
+        try:
+            self.chol = scipy.linalg.cho_factor(P, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            w, Q = np.linalg.eigh(0.5 * (P + P.T))
+            keep = w > max(float(w.max(initial=0.0)), 0.0) * PSD_RCOND
+            self.Q, self.inv = Q[:, keep], 1.0 / w[keep]
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        if self.chol is not None:
+            return scipy.linalg.cho_solve(self.chol, r, check_finite=False)
+        return self.Q @ (self.inv * (self.Q.T @ r))
+
+
 def _v_step_pcg(
     G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarray, rhs: np.ndarray, V0: np.ndarray
-) -> np.ndarray | None:
+) -> np.ndarray:
     """The V-step system by conjugate gradients, warm-started at the current V.
 
     With UUᵀ = Q diag(s) Qᵀ, the change of variables V ↦ VQ makes (I + UUᵀ) ⊗ G and
@@ -93,28 +115,27 @@ def _v_step_pcg(
     rotated columns. The preconditioner keeps its block-diagonal part,
     diag(Σ_i Q_ia² λ1 D_i), so it is exact when λ1 = 0. CG started at the current V decreases
     the quadratic surrogate at every step, so an early stop keeps the MM descent property.
-    Returns None when a preconditioner block is not positive definite (singular G without
-    penalty), so the caller can fall back to the dense solve. A ridge enters through ``w``
-    (it is ρ on every diagonal entry) and ``rhs`` (ρ V_t), see :func:`mm_v_update`.
+    A preconditioner block that is not positive definite (λ1 = 0 with a singular G, where
+    the system is singular too) is applied as its pseudo-inverse; the right-hand side lies in
+    the range of K there (columns of XᵀZ, XᵀY are in range(G)), and since the preconditioner
+    is then exact, one step reaches a minimiser of the surrogate. So no V-step above
+    :data:`DENSE_MAX_UNKNOWNS` is ever assembled densely (this used to fall back to the dense
+    dc × dc solve). A ridge enters through ``w`` (it is ρ on every diagonal entry) and
+    ``rhs`` (ρ V_t), see :func:`mm_v_update`.
     """
     s, Q = np.linalg.eigh(UUt)
     s = np.maximum(s, 0.0)
-    factors = []
-    try:
-        for a in range(Q.shape[0]):
-            Pa = (1.0 + s[a]) * G
-            Pa[np.diag_indices_from(Pa)] += s[a] * w_hat + w @ (Q[:, a] ** 2)
-            factors.append(scipy.linalg.cho_factor(Pa, lower=True, check_finite=False))
-    except np.linalg.LinAlgError:
-        return None
-
+    blocks = []
+    for a in range(Q.shape[0]):
+        Pa = (1.0 + s[a]) * G
+        Pa[np.diag_indices_from(Pa)] += s[a] * w_hat + w @ (Q[:, a] ** 2)
+        blocks.append(_PreconditionerBlock(Pa))
     def apply_k(X: np.ndarray) -> np.ndarray:
         return G @ X + (G @ X) @ UUt + w_hat[:, None] * (X @ UUt) + w * X
 
     def apply_pinv(R: np.ndarray) -> np.ndarray:
         Rt = R @ Q
-        Xt = np.column_stack([scipy.linalg.cho_solve(f, Rt[:, a], check_finite=False) for a, f in enumerate(factors)])
-        return Xt @ Q.T
+        return np.column_stack([f.solve(Rt[:, a]) for a, f in enumerate(blocks)]) @ Q.T
 
     X = V0.copy()
     R = rhs - apply_k(X)
@@ -126,7 +147,10 @@ def _v_step_pcg(
         if float(np.linalg.norm(R)) <= stop or rz <= 0.0:
             break
         KP = apply_k(P)
-        alpha = rz / float(np.sum(P * KP))
+        pkp = float(np.sum(P * KP))
+        if pkp <= 0.0:  # P in the null space of a singular K (rounding): no further descent along it
+            break
+        alpha = rz / pkp
         X += alpha * P
         R -= alpha * KP
         Zp = apply_pinv(R)
@@ -157,9 +181,7 @@ def mm_v_update(
     if linear_solver not in ("auto", "dense", "pcg"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {linear_solver!r}")
     if linear_solver == "pcg" or (linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
-        V_new = _v_step_pcg(G, UUt, w, w_hat, rhs, V)
-        if V_new is not None:
-            return V_new
+        return _v_step_pcg(G, UUt, w, w_hat, rhs, V)
     return _v_step_dense(G, UUt, w, w_hat, rhs, memory_budget)
 
 
@@ -174,8 +196,12 @@ def mm_u_update(problem: TRALProblem, V: np.ndarray, U: np.ndarray, eps: float, 
     return solve_psd(K, rhs)
 
 
+#: How ``mm`` decides that it has converged (:class:`MM`).
+STOPPING_RULES = ("change", "certificate")
+
+
 class MM(Solver):
-    """Alternate one MM V-step and one MM U-step until the relative change of F ≤ ``tol``.
+    """Alternate one MM V-step and one MM U-step until the stopping rule holds.
 
     Parameters
     ----------
@@ -184,7 +210,20 @@ class MM(Solver):
     ridge : proximal ridge ρ ≥ 0 of both steps (module docstring; reported in ``guards``).
     memory_budget : bytes allowed for the dense V-step system; above it a ``DataError``
         points to ``linear_solver="pcg"``.
+    stopping : ``"change"`` (default, as before): the relative change of F ≤ ``tol``.
+        ``"certificate"``: (V, U) is a certified partial optimum, i.e. the duality gaps of
+        both block steps at (V, U) (:mod:`.fast_gap`, the ones ``fast`` stops on) are
+        ≤ ``rtol · max(1, |F|)``; the result then carries them in ``certificate``, as
+        ``fast``'s does, also when it stops on ``max_iter`` or ``time_limit``.
+    rtol : the relative gap of ``stopping="certificate"`` (default 1e-6, ``fast``'s default).
+    check_every : with ``"certificate"``, measure the gaps after every k-th iteration (default
+        5): each measurement costs about two products with G and one solve with its Cholesky
+        factor (taken once per fit), against a V-step system per iteration.
     **options : the shared options of :class:`~convexterrain.solvers.base.Solver`.
+
+    IRLS reaches exact zeros only through the screening of the start (``screens_zero``);
+    a block that is zero at the optimum is approached at the rate of the smoothing, so the
+    certificate stop can take many iterations where ``fast`` certifies quickly.
     """
 
     name = "mm"
@@ -196,8 +235,10 @@ class MM(Solver):
     default_max_iter = 500
 
     def __init__(self, *, eps: float = 1e-8, linear_solver: str = "auto", ridge: float = 0.0,
-                 memory_budget: float = DENSE_MEMORY_BUDGET, **options: object) -> None:
+                 memory_budget: float = DENSE_MEMORY_BUDGET, stopping: str = "change", rtol: float = 1e-6,
+                 check_every: int = 5, **options: object) -> None:
         self.eps, self.linear_solver, self.ridge, self.memory_budget = eps, linear_solver, ridge, memory_budget
+        self.stopping, self.rtol, self.check_every = stopping, rtol, check_every
         super().__init__(**options)
 
     def check(self) -> None:
@@ -205,6 +246,12 @@ class MM(Solver):
         check_guards(self.eps, self.ridge)
         if self.linear_solver not in ("auto", "dense", "pcg"):
             raise ValueError(f"linear_solver must be 'auto', 'dense' or 'pcg', got {self.linear_solver!r}")
+        if self.stopping not in STOPPING_RULES:
+            raise ValueError(f"stopping must be one of {', '.join(map(repr, STOPPING_RULES))}, got {self.stopping!r}")
+        if not (np.isscalar(self.rtol) and np.isfinite(self.rtol) and self.rtol > 0):
+            raise DataError(f"rtol must be a finite number > 0 (a relative duality gap), got {self.rtol!r}")
+        if isinstance(self.check_every, bool) or int(self.check_every) != self.check_every or self.check_every < 1:
+            raise DataError(f"check_every must be an integer >= 1, got {self.check_every!r}")
 
     def guards(self, problem: TRALProblem) -> dict:
         d, c, _ = problem.shape
@@ -212,12 +259,62 @@ class MM(Solver):
                   "memory_budget": self.memory_budget}
         if self.linear_solver == "pcg" or (self.linear_solver == "auto" and d * c > DENSE_MAX_UNKNOWNS):
             guards.update(pcg_rtol=PCG_RTOL, pcg_max_iter=PCG_MAX_ITER)
+        if self.stopping == "certificate":
+            guards.update(stopping="certificate", rtol=self.rtol, check_every=int(self.check_every))
         return guards
+
+    def setup(self, problem: TRALProblem) -> None:
+        # The factor of G the gaps use, once per fit; the gaps measured last and where.
+        self._factor = GramFactor(problem.data.gram) if self.stopping == "certificate" else None
+        self._gaps: tuple[Gap, Gap] | None = None
+        self._gaps_at: tuple[np.ndarray, np.ndarray] | None = None
 
     def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
         V_new = mm_v_update(problem, V, U, self.eps, self.linear_solver, ridge=self.ridge,
                             memory_budget=self.memory_budget)
         return V_new, mm_u_update(problem, V_new, U, self.eps, ridge=self.ridge)
+
+    def _measure_gaps(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[Gap, Gap]:
+        """Both block gaps at (V, U): V optimal for this U, U optimal for this V."""
+        data, sizes, lam1, lam2 = problem.data, problem.modality_sizes, problem.lam1, problem.lam2
+        gv = v_step_gap(VStepDatafit.from_data(data, U), self._factor, V, U, sizes, lam1, lam2)
+        gu = u_step_gap(UStepDatafit.from_data(data, V), V, U, sizes, lam2)
+        self._gaps, self._gaps_at = (gv, gu), (V, U)
+        return gv, gu
+
+    def stop(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, history: list[float]) -> bool:
+        if self.stopping == "change":
+            return super().stop(problem, V, U, history)
+        if (len(history) - 1) % int(self.check_every):
+            return False
+        gv, gu = self._measure_gaps(problem, V, U)
+        limit = self.rtol * max(1.0, abs(history[-1]))
+        return gv.gap <= limit and gu.gap <= limit
+
+    def finish(self, problem: TRALProblem, result: SolverResult) -> SolverResult:
+        if self.stopping != "certificate":
+            return result
+        at = self._gaps_at
+        gv, gu = (self._gaps if at is not None and at[0] is result.V and at[1] is result.U
+                  else self._measure_gaps(problem, result.V, result.U))
+        F = result.objective
+        result.certificate = {
+            "kind": "partial optimum (both block steps)",
+            "v_step_gap": gv.gap,
+            "u_step_gap": gu.gap,
+            "relative_v_step_gap": gv.gap / max(1.0, abs(F)),
+            "relative_u_step_gap": gu.gap / max(1.0, abs(F)),
+            "rtol": self.rtol,
+        }
+        return result
+
+    def solve(self, problem: TRALProblem, V0: np.ndarray | None = None, U0: np.ndarray | None = None) -> SolverResult:
+        """As :meth:`Solver.solve`; with ``stopping="certificate"`` the exact zero solution of
+        the screening (returned without iterating) carries its certificate too."""
+        result = super().solve(problem, V0, U0)
+        if self.stopping == "certificate" and not result.certificate:
+            result = self.finish(problem, result)
+        return result
 
 
 def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,
