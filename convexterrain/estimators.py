@@ -355,9 +355,10 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
     return {"terrain": normalise(terrain), "behavior": normalise(behavior)}
 
 
-#: Rows per block of batch prediction: a float32 block widened to float64 and the block's
-#: outputs stay in cache, and the finite check runs on each block's outputs.
-PREDICT_BLOCK_ROWS = 4096
+#: Rows per block of batch prediction (4 MB of float64 frames at d = 500): a float32 block
+#: widened to float64 and the block's outputs stay in cache, and the finite check runs on
+#: each block's outputs. 128 to 4096 rows measured within the noise of a shared machine.
+PREDICT_BLOCK_ROWS = 1024
 
 
 class _Readout:
@@ -393,27 +394,36 @@ class _Readout:
     def apply(self, X: object, what: str, d: int) -> np.ndarray:
         """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or one frame (d,)."""
         X = _frames(X, d)
-        rows = slice(0, self.r + 1) if what == "controls" else slice(self.r, self.r + 1 + self.c)
+        # inf · 0 and overflows are refused with a DataError below, not also warned about.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._apply(X, what, d)
+
+    def _apply(self, X: np.ndarray, what: str, d: int) -> np.ndarray:
+        controls = what == "controls"
+        rows = slice(0, self.r + 1) if controls else slice(self.r, None)
         W, b = self.WT[rows], self.bias[rows]
-        keep = slice(0, self.r) if what == "controls" else slice(1, None)
+        keep = slice(0, self.r) if controls else slice(1, None)  # drop the Σx row
         if X.ndim == 1:
             out = W @ X
             out += b
             if not np.isfinite(out).all():
                 _refuse(X, 0)
-            return out[keep] if what != "terrain" else int(np.argmax(out[keep]))
-        n = X.shape[0]
-        result = np.empty(n, dtype=np.intp) if what == "terrain" else np.empty((n, self.r if what == "controls" else self.c))
-        for a in range(0, n, PREDICT_BLOCK_ROWS):
-            block = X[a : a + PREDICT_BLOCK_ROWS]
-            out = W @ block.T  # (k, rows); a float32 block is widened here, one block at a time
+            return int(np.argmax(out[keep])) if what == "terrain" else out[keep]
+        n, step = X.shape[0], PREDICT_BLOCK_ROWS
+        result = np.empty(n, dtype=np.intp) if what == "terrain" else np.empty((n, self.r if controls else self.c))
+        # float32 frames are widened one block at a time into one buffer (numpy's mixed-type
+        # product widened each block into a fresh array, 2-8x slower than the float64 frames).
+        wide = np.empty((min(step, n), d)) if X.dtype != np.float64 else None
+        for a in range(0, n, step):
+            block = X[a : a + step]
+            if wide is not None:
+                np.copyto(wide[: len(block)], block)
+                block = wide[: len(block)]
+            out = W @ block.T
             out += b[:, None]
             if not np.isfinite(out).all():
-                _refuse(block, a)
-            if what == "terrain":
-                result[a : a + PREDICT_BLOCK_ROWS] = np.argmax(out[keep], axis=0)
-            else:
-                result[a : a + PREDICT_BLOCK_ROWS] = out[keep].T
+                _refuse(X[a : a + step], a)
+            result[a : a + step] = np.argmax(out[keep], axis=0) if what == "terrain" else out[keep].T
         return result
 
 
