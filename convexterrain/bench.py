@@ -390,24 +390,73 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
                    "one cold fit (smallest λ)")
 
 
-def bench_predict(width: int, n_frames: int, repeats: int) -> list[Row]:
-    X, Y, Z, sizes = _tral_instance(2000, width)
-    model = TRAL(solver="fast", tol=1e-6).fit(X, Y, Z.argmax(1), sizes)
-    frames = np.random.default_rng(1).standard_normal((n_frames, X.shape[1]))
-    W, b = model.V_ @ model.U_, model.y_mean_ - model.x_mean_ @ model.V_ @ model.U_
-    one = frames[:1]
-    t_batch, _, peak = _measure(lambda: model.predict(frames), repeats)
-    t_raw, _, _ = _measure(lambda: frames @ W + b, repeats)
-    k = 2000
-    t_single = _measure(lambda: [model.predict(one) for _ in range(k)], 3)[0] / k
-    t_single_raw = _measure(lambda: [one @ W + b for _ in range(k)], 3)[0] / k
-    entries = [
-        (f"TRAL.predict, {n_frames} frames", t_batch, float("nan"), peak, f"{n_frames / t_batch:.3g} frames/s"),
-        (f"x @ W + b, {n_frames} frames", t_raw, float("nan"), 0.0, f"{n_frames / t_raw:.3g} frames/s"),
-        ("TRAL.predict, one frame", t_single, float("nan"), 0.0, f"{t_single * 1e6:.3g} µs (validation included)"),
-        ("x @ W + b, one frame", t_single_raw, float("nan"), 0.0, f"{t_single_raw * 1e6:.3g} µs"),
-    ]
-    return _finish(f"prediction, d = {10 * width}, r = 2", entries, f"TRAL.predict, {n_frames} frames")
+#: The ten feature modalities of the project's implementation of the TRAL paper's features
+#: (HOG, colour, LBP on colour and depth, elevation, normals, variance, IMU, odometry;
+#: ``convexterrain.repro.default_dataset()``): d = 561. The paper does not print d.
+PAPER_MODALITIES = (144, 144, 32, 59, 59, 23, 14, 24, 54, 8)
+
+
+def _two_step_predict(model: TRAL, X: np.ndarray) -> np.ndarray:
+    """What ``TRAL.predict`` did before the fused read-out: the general validation of the
+    frames (twice: ``predict`` and ``decision_function`` each checked X) and (XV + b)U."""
+    from ._validation import as_float_matrix
+
+    as_float_matrix(X, "X")
+    X = as_float_matrix(X, "X")
+    return (X @ model.V_ + model.intercept_) @ model.U_
+
+
+def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: str = "") -> list[Row]:
+    """Batch throughput and single-frame latency of ``TRAL.predict`` against the bare
+    product ``X @ W + b`` and against one plain numpy pass over the same frames (``X.sum()``:
+    the memory-bandwidth bound of anything that reads them), float64 and float32 frames."""
+    ds = make_tral_instance(n=2000, modality_sizes=sizes, n_classes=5, n_controls=2, n_informative=4, seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExistenceWarning)
+        model = TRAL(solver="fast", tol=1e-6).fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    d = ds.X.shape[1]
+    W, b = model.V_ @ model.U_, model.intercept_ @ model.U_
+    f64 = np.random.default_rng(1).standard_normal((n_frames, d))
+    gb = f64.nbytes / 1e9
+    entries = []
+    t_ref, _, peak = _measure(lambda: model.predict(f64), repeats)
+    entries.append((f"TRAL.predict, {n_frames} frames, float64", t_ref, float("nan"), peak,
+                    f"{n_frames / t_ref:.3g} frames/s"))
+    t, _, _ = _measure(lambda: f64 @ W + b, repeats)
+    entries.append(("x @ W + b (no validation), float64", t, float("nan"), 0.0, f"{n_frames / t:.3g} frames/s"))
+    t, _, _ = _measure(lambda: _two_step_predict(model, f64), 1)
+    entries.append(("previous predict: validation + (XV + b)U, float64", t, float("nan"), 0.0,
+                    f"{n_frames / t:.3g} frames/s"))
+    t, _, _ = _measure(f64.sum, repeats)
+    entries.append(("read bound: frames.sum(), float64", t, float("nan"), 0.0, f"{gb:.2f} GB at {gb / t:.3g} GB/s"))
+    f32 = f64.astype(np.float32)
+    f64 = None  # free the float64 frames before timing the float32 ones
+    t, _, peak = _measure(lambda: model.predict(f32), repeats)
+    entries.append((f"TRAL.predict, {n_frames} frames, float32", t, float("nan"), peak,
+                    f"{n_frames / t:.3g} frames/s"))
+    t, _, _ = _measure(f32.sum, repeats)
+    entries.append(("read bound: frames.sum(), float32", t, float("nan"), 0.0,
+                    f"{gb / 2:.2f} GB at {gb / 2 / t:.3g} GB/s"))
+    f32 = None
+    x = np.random.default_rng(2).standard_normal(d)
+    one = x[None]
+    k = 2000  # calls per timed run; the note adds the fastest of the runs (the least disturbed)
+    for name, fn, note in [
+        ("TRAL.predict, one frame (d,)", lambda: model.predict(x), "validation included"),
+        ("TRAL.predict, one frame (1, d)", lambda: model.predict(one), "validation included"),
+        ("previous predict, one frame (1, d)", lambda: _two_step_predict(model, one), ""),
+        ("x @ W + b, one frame", lambda: x @ W + b, "no validation"),
+    ]:
+        runs = []
+        for _ in range(7):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                fn()
+            runs.append((time.perf_counter() - t0) / k)
+        t = statistics.median(runs)
+        entries.append((name, t, float("nan"), 0.0,
+                        f"{t * 1e6:.3g} µs (fastest run {min(runs) * 1e6:.3g} µs){'; ' + note if note else ''}"))
+    return _finish(f"prediction, d = {d}{label}, r = 2", entries, f"TRAL.predict, {n_frames} frames, float64")
 
 
 def machine() -> str:
@@ -435,7 +484,7 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
             ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
             ("scaling", lambda: bench_scaling([500, 2000], 3, 500, memmap_ns=(3000,))),
             ("path", lambda: bench_path(300, 3, 3, time_limit=5.0)),
-            ("predict", lambda: bench_predict(3, 20_000, reps)),
+            ("predict", lambda: bench_predict((3,) * 10, 20_000, reps)),
         ]
     else:
         plan = [
@@ -443,7 +492,8 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
             ("full TRAL", lambda: bench_tral(4000, 100, 1, slow=True)),
             ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536, memmap_ns=(4_000_000,))),
             ("path", lambda: bench_path(4000, 20, 20, time_limit=120.0)),
-            ("predict", lambda: bench_predict(50, 1_000_000, reps)),
+            ("predict", lambda: bench_predict((50,) * 10, 1_000_000, reps)
+             + bench_predict(PAPER_MODALITIES, 1_000_000, reps, " (the paper's ten modalities)")),
         ]
     rows: list[Row] = []
     with threadpool_limits(limits=1, user_api="blas"):

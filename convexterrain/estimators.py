@@ -314,7 +314,7 @@ class TRAL(BaseEstimator):
 
         For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem). One
         product with the precomputed VU (:class:`_Readout`); float32 frames are read as
-        they are, block by block (:data:`PREDICT_BLOCK_ROWS`).
+        they are, block by block (:data:`PREDICT_BLOCK_BYTES`).
         """
         return self._readout().apply(X, "controls", self.n_features_in_)
 
@@ -355,10 +355,11 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
     return {"terrain": normalise(terrain), "behavior": normalise(behavior)}
 
 
-#: Rows per block of batch prediction (4 MB of float64 frames at d = 500): a float32 block
-#: widened to float64 and the block's outputs stay in cache, and the finite check runs on
-#: each block's outputs. 128 to 4096 rows measured within the noise of a shared machine.
-PREDICT_BLOCK_ROWS = 1024
+#: Bytes of float64 frames per block of batch prediction: about an L2 cache, so that a
+#: float32 block widened to float64 is read from cache by the product, and the finite check
+#: runs on each block's outputs. 512 KiB is 131 rows at d = 500; at n = 5·10⁵, d = 500, blocks
+#: of 128 rows were 1.3-1.8x faster than blocks of 512-4096 (float64 and float32 frames).
+PREDICT_BLOCK_BYTES = 2**19
 
 
 class _Readout:
@@ -370,9 +371,10 @@ class _Readout:
     ±inf whenever x holds a NaN or an inf (its weights are ones, so no BLAS can skip them as
     zeros, which a zeroed modality's rows of V would allow), so checking the few outputs
     replaces a pass of ``np.isfinite`` over the frames; only a frame that fails is examined
-    again, to name the problem. The product is taken as ``WT @ Xᵀ``: with X (n, d) in rows
-    that is a short-and-wide GEMM, which OpenBLAS runs near memory bandwidth, while
-    ``X @ W`` with 3–8 columns ran 2–3× slower (bench.py, prediction section).
+    again, to name the problem. The product is taken as ``WT @ blockᵀ`` on blocks of about
+    an L2 cache (:data:`PREDICT_BLOCK_BYTES`): a short-and-wide GEMM, which OpenBLAS ran
+    within 1.5× of one numpy pass over the frames, where ``X @ W`` with 3–8 columns was
+    1.4–2× slower (one BLAS thread; bench.py's prediction section has the rows).
     """
 
     __slots__ = ("WT", "bias", "r", "c", "mode", "sources")
@@ -409,7 +411,7 @@ class _Readout:
             if not np.isfinite(out).all():
                 _refuse(X, 0)
             return int(np.argmax(out[keep])) if what == "terrain" else out[keep]
-        n, step = X.shape[0], PREDICT_BLOCK_ROWS
+        n, step = X.shape[0], max(1, PREDICT_BLOCK_BYTES // (8 * d))
         result = np.empty(n, dtype=np.intp) if what == "terrain" else np.empty((n, self.r if controls else self.c))
         # float32 frames are widened one block at a time into one buffer (numpy's mixed-type
         # product widened each block into a fresh array, 2-8x slower than the float64 frames).

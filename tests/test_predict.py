@@ -35,7 +35,7 @@ def _reference(est, X):
 
 
 def test_batch_prediction_equals_the_two_step_formula(fitted, ds, monkeypatch):
-    monkeypatch.setattr(est_module, "PREDICT_BLOCK_ROWS", 7)  # 300 rows: 43 blocks, the last one short
+    monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 7)  # 7 rows: 43 blocks, the last one short
     Y_ref, S_ref = _reference(fitted, ds.X)
     np.testing.assert_allclose(fitted.predict(ds.X), Y_ref, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(fitted.decision_function(ds.X), S_ref, rtol=1e-12, atol=1e-12)
@@ -55,7 +55,7 @@ def test_one_frame_is_a_1d_input(fitted, ds):
 
 
 def test_float32_and_strided_frames_give_the_float64_answer(fitted, ds, monkeypatch):
-    monkeypatch.setattr(est_module, "PREDICT_BLOCK_ROWS", 64)
+    monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 64)
     X32 = ds.X.astype(np.float32)
     Y_ref, _ = _reference(fitted, X32)  # the same float32 values, in float64 arithmetic
     np.testing.assert_allclose(fitted.predict(X32), Y_ref, rtol=1e-12, atol=1e-12)
@@ -89,7 +89,7 @@ def test_non_finite_frames_are_refused_even_in_a_zeroed_modality(sparse_model, d
     # The weights of a zero modality are exact zeros, which a BLAS may skip: the row of ones
     # of the fused read-out sees the value anyway.
     est, col = sparse_model
-    monkeypatch.setattr(est_module, "PREDICT_BLOCK_ROWS", 50)
+    monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 50)
     X = ds.X.copy()
     X[123, col] = bad
     for method in (est.predict, est.decision_function, est.predict_terrain):

@@ -130,6 +130,7 @@ def _v_step_pcg(
         Pa = (1.0 + s[a]) * G
         Pa[np.diag_indices_from(Pa)] += s[a] * w_hat + w @ (Q[:, a] ** 2)
         blocks.append(_PreconditionerBlock(Pa))
+
     def apply_k(X: np.ndarray) -> np.ndarray:
         return G @ X + (G @ X) @ UUt + w_hat[:, None] * (X @ UUt) + w * X
 
@@ -221,9 +222,10 @@ class MM(Solver):
         factor (taken once per fit), against a V-step system per iteration.
     **options : the shared options of :class:`~convexterrain.solvers.base.Solver`.
 
-    IRLS reaches exact zeros only through the screening of the start (``screens_zero``);
-    a block that is zero at the optimum is approached at the rate of the smoothing, so the
-    certificate stop can take many iterations where ``fast`` certifies quickly.
+    IRLS reaches exact zeros only through the screening of the start (``screens_zero``); a
+    block that is zero at the optimum is approached but never reached (sublinearly, see the
+    convergence study in verification/results), so there the certificate stop can take many
+    iterations where ``fast`` certifies quickly.
     """
 
     name = "mm"

@@ -79,12 +79,13 @@ class SufficientStatistics:
         Z = self._batch(Z, "Z batch", self.c, allow_1d=True)
         check_rows(Y, n, "Y batch")
         check_rows(Z, n, "Z batch")
-        gram = X.T @ X
         # One product for XᵀZ, XᵀY and the column sums of X: [Z | Y | 1] (n × (c + r + 1)).
         right = np.empty((n, self.c + self.r + 1))
         right[:, : self.c], right[:, self.c : self.c + self.r], right[:, -1] = Z, Y, 1.0
-        cross = X.T @ right
-        zz, yy = float(np.einsum("ij,ij->", Z, Z)), float(np.einsum("ij,ij->", Y, Y))
+        with np.errstate(over="ignore", invalid="ignore"):  # a bad batch is refused below, not warned about
+            gram = X.T @ X
+            cross = X.T @ right
+            zz, yy = float(np.einsum("ij,ij->", Z, Z)), float(np.einsum("ij,ij->", Y, Y))
         if not (np.all(np.isfinite(np.diagonal(gram))) and np.isfinite(zz) and np.isfinite(yy)):
             for a, name in ((X, "X batch"), (Y, "Y batch"), (Z, "Z batch")):
                 as_float_matrix(a, name)  # names the NaN or inf
