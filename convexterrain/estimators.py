@@ -18,6 +18,7 @@ import warnings
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.linalg.blas import dgemv as _gemv
 from sklearn.base import BaseEstimator
 
 from ._validation import (
@@ -302,10 +303,13 @@ class TRAL(BaseEstimator):
         if not hasattr(self, "V_"):
             raise DataError("this TRAL instance is not fitted yet; call fit first")
         mode = self._intercept_mode()
-        sources = (self.V_, self.U_, self.intercept_, self.x_mean_, self.y_mean_)
         cached = self.__dict__.get("_readout_cache")
-        if cached is None or cached.mode != mode or any(x is not y for x, y in zip(cached.sources, sources)):
-            cached = self._readout_cache = _Readout.build(*sources, mode)
+        # Identity, not equality: one comparison per attribute, a few hundred ns per call.
+        if (cached is None or cached.mode != mode or cached.V is not self.V_ or cached.U is not self.U_
+                or cached.intercept is not self.intercept_ or cached.x_mean is not self.x_mean_
+                or cached.y_mean is not self.y_mean_):
+            cached = self._readout_cache = _Readout(self.V_, self.U_, self.intercept_, self.x_mean_, self.y_mean_,
+                                                    mode)
         return cached
 
     def predict(self, X: object) -> np.ndarray:
@@ -324,8 +328,7 @@ class TRAL(BaseEstimator):
 
     def predict_terrain(self, X: object) -> np.ndarray:
         """Terrain label of the largest score: (n,), or one label for one frame (d,)."""
-        idx = self._readout().apply(X, "terrain", self.n_features_in_)
-        return self.classes_[idx]
+        return self.classes_[self._readout().apply(X, "terrain", self.n_features_in_)]
 
     def score(self, X: object, Y: object) -> float:
         """Coefficient of determination R² of the controls (scikit-learn's regressor score)."""
@@ -377,12 +380,10 @@ class _Readout:
     1.4–2× slower (one BLAS thread; bench.py's prediction section has the rows).
     """
 
-    __slots__ = ("WT", "bias", "r", "c", "mode", "sources")
+    __slots__ = ("WT", "bias", "parts", "r", "c", "mode", "V", "U", "intercept", "x_mean", "y_mean")
 
-    @classmethod
-    def build(cls, V: np.ndarray, U: np.ndarray, intercept: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray,
-              mode: str) -> _Readout:
-        self = cls()
+    def __init__(self, V: np.ndarray, U: np.ndarray, intercept: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray,
+                 mode: str) -> None:
         (d, c), r = V.shape, U.shape[1]
         W_y = V @ U
         # "centre": ŷ = (x − x̄)VU + ȳ; otherwise ŷ = (xV + b)U.
@@ -390,29 +391,35 @@ class _Readout:
         self.WT = np.empty((r + 1 + c, d))
         self.WT[:r], self.WT[r], self.WT[r + 1 :] = W_y.T, 1.0, V.T
         self.bias = np.concatenate([b_y, [0.0], intercept])
-        self.r, self.c, self.mode, self.sources = r, c, mode, (V, U, intercept, x_mean, y_mean)
-        return self
+        # Per output: (rows of WT, their offsets, the outputs kept, i.e. without the Σx row).
+        rows = {"controls": slice(0, r + 1), "scores": slice(r, None)}
+        keep = {"controls": slice(0, r), "scores": slice(1, None)}
+        self.parts = {k: (self.WT[rows[k]], self.bias[rows[k]], keep[k]) for k in ("controls", "scores")}
+        self.parts["terrain"] = self.parts["scores"]
+        self.r, self.c, self.mode = r, c, mode
+        self.V, self.U, self.intercept, self.x_mean, self.y_mean = V, U, intercept, x_mean, y_mean
 
     def apply(self, X: object, what: str, d: int) -> np.ndarray:
         """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or one frame (d,)."""
         X = _frames(X, d)
-        # inf · 0 and overflows are refused with a DataError below, not also warned about.
-        with np.errstate(over="ignore", invalid="ignore"):
-            return self._apply(X, what, d)
-
-    def _apply(self, X: np.ndarray, what: str, d: int) -> np.ndarray:
-        controls = what == "controls"
-        rows = slice(0, self.r + 1) if controls else slice(self.r, None)
-        W, b = self.WT[rows], self.bias[rows]
-        keep = slice(0, self.r) if controls else slice(1, None)  # drop the Σx row
-        if X.ndim == 1:
-            out = W @ X
-            out += b
+        W, b, keep = self.parts[what]
+        if X.ndim == 1 or X.shape[0] == 1:
+            # One frame: BLAS's gemv called directly computes W x + b in one call and, unlike
+            # numpy's products, raises no floating-point warnings (inf · 0 or an overflow are
+            # refused just below); np.errstate around a numpy product cost more than the product.
+            out = _gemv(1.0, W.T, X.reshape(-1), beta=1.0, y=b, trans=1)
             if not np.isfinite(out).all():
                 _refuse(X, 0)
-            return int(np.argmax(out[keep])) if what == "terrain" else out[keep]
+            out = np.argmax(out[keep]) if what == "terrain" else out[keep]
+            return out if X.ndim == 1 else out[None]
+        # inf · 0 and overflows are refused with a DataError below, not also warned about.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._apply_blocks(X, W, b, keep, what == "terrain")
+
+    def _apply_blocks(self, X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terrain: bool) -> np.ndarray:
+        d = X.shape[1]
         n, step = X.shape[0], max(1, PREDICT_BLOCK_BYTES // (8 * d))
-        result = np.empty(n, dtype=np.intp) if what == "terrain" else np.empty((n, self.r if controls else self.c))
+        result = np.empty(n, dtype=np.intp) if terrain else np.empty((n, len(b) - 1))
         # float32 frames are widened one block at a time into one buffer (numpy's mixed-type
         # product widened each block into a fresh array, 2-8x slower than the float64 frames).
         wide = np.empty((min(step, n), d)) if X.dtype != np.float64 else None
@@ -425,14 +432,14 @@ class _Readout:
             out += b[:, None]
             if not np.isfinite(out).all():
                 _refuse(X[a : a + step], a)
-            result[a : a + step] = np.argmax(out[keep], axis=0) if what == "terrain" else out[keep].T
+            result[a : a + step] = np.argmax(out[keep], axis=0) if terrain else out[keep].T
         return result
 
 
 def _frames(X: object, d: int) -> np.ndarray:
     """Frames as a float array (n, d) or one frame (d,), without copying float32 / float64
     input and without the finite check (done on the outputs, :class:`_Readout`)."""
-    if isinstance(X, np.ndarray) and X.dtype in (np.float64, np.float32):
+    if isinstance(X, np.ndarray) and X.dtype.char in "fd":  # float32, float64 (either byte order)
         X = np.asarray(X)  # a memmap or a matrix as a plain view, no copy
     else:
         check_numeric_dtype(X, "X")  # strings, complex, dates, sparse: the general rule and its messages

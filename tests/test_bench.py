@@ -44,3 +44,25 @@ def test_bench_markdown_marks_skipped_and_disagreeing_rows():
 def test_bench_subcommand_is_registered():
     args = build_parser().parse_args(["bench", "--quick", "--out", "x"])
     assert args.quick and args.out == "x"
+
+
+def test_scaling_memmap_row_is_written_read_and_deleted(tmp_path, monkeypatch):
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    rows = bench.bench_scaling([400], 2, 128, memmap_ns=(700,))
+    memmap = rows[-1]
+    assert memmap.method == "n = 700" and "float64 memmap" in memmap.note and "one pass" in memmap.note
+    assert np.isfinite(memmap.seconds) and np.isfinite(memmap.objective) and "converged" in memmap.note
+    assert list(tmp_path.iterdir()) == []  # the temporary directory is gone
+    # The same rows in memory give the same statistics, hence the same fit.
+    in_memory = bench.bench_scaling([400, 700], 2, 128)[-1]
+    assert in_memory.objective == memmap.objective
+
+
+def test_scaling_memmap_row_is_skipped_without_disk_space(tmp_path, monkeypatch):
+    import collections
+    import shutil
+
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: collections.namedtuple("u", "total used free")(1, 1, 10**6))
+    row = bench.bench_scaling([400], 2, 128, memmap_ns=(4_000_000,))[-1]
+    assert "memmap not run" in row.note and "GiB free" in row.note and np.isnan(row.seconds)
