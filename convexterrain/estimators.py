@@ -224,6 +224,7 @@ class TRAL(BaseEstimator):
                           stacklevel=3)
         elif not self.existence_.minimiser_exists:
             warnings.warn(self.existence_.summary(), ExistenceWarning, stacklevel=3)
+        self._readout()  # the fused weights of predict / decision_function, built once per fit
         return self
 
     def path(

@@ -137,6 +137,7 @@ class SufficientStatistics:
             stats.update(X, Y, Z)
         if stats is None:
             raise DataError("no batches: the iterable of (X, Y, Z) row batches was empty")
+        stats._buffers.clear()  # the float32 widening buffers (one chunk each) are not kept with the sums
         return stats
 
     @classmethod
