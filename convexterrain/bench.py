@@ -5,12 +5,15 @@ measured in the same run, and every row checks that its solvers reached the same
 objective (a wrong fast answer is worse than a slow one): ``agrees`` is false when a
 solver's F exceeds the best F of its row by more than ``AGREE_RTOL`` relative.
 BLAS is limited to one thread (threadpoolctl) so that ratios do not depend on how many
-cores other processes leave free. Peak memory is ``tracemalloc``'s peak of one run.
+cores other processes leave free. Peak memory is ``tracemalloc``'s peak of one run, except in
+the n-scaling rows, which report the peak resident memory (:class:`_PeakRSS`).
 
 Rows: Eq. (3) (fast, Clarabel on compressed and raw X, SCS, mm, skglm, celer, the
 floor G = XᵀX plus one Cholesky of G); full TRAL at the paper's λ and at a λ that zeros
 about half the modalities; fit time versus n through the chunked statistics; a λ path
-of 20 values against 20 cold fits; prediction throughput and single-frame latency.
+of 20 values against 20 cold fits; prediction throughput and single-frame latency. The full
+plan's n = 4·10⁶ × 500 row writes a 15 GiB memmap to the temporary directory (``TMPDIR``),
+and says so instead when there is not enough free space.
 skglm and celer are optional (``pip install convexterrain[bench]``); when absent their
 rows say so.
 """

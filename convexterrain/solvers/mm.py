@@ -39,6 +39,7 @@ from ..tral.problem import TRALProblem
 from .base import Solver
 from .fast_gap import Gap, GramFactor, u_step_gap, v_step_gap
 from .linalg import (
+    _PIVOT_RTOL,
     DENSE_MEMORY_BUDGET,
     PSD_RCOND,
     check_dense_budget,
@@ -88,16 +89,26 @@ def _v_step_dense(G: np.ndarray, UUt: np.ndarray, w: np.ndarray, w_hat: np.ndarr
 
 class _PreconditionerBlock:
     """(d × d) block of the PCG preconditioner: Cholesky, or the pseudo-inverse (eigh, cut at
-    :data:`~convexterrain.solvers.linalg.PSD_RCOND`) when the block is singular."""
+    :data:`~convexterrain.solvers.linalg.PSD_RCOND`) when the block is singular.
+
+    Singular includes a Cholesky that succeeds with a tiny pivot (as in
+    :func:`~convexterrain.solvers.linalg.solve_psd`): its inverse would add huge components
+    along the null space of G to every CG step, which leave F unchanged but grew V's norm
+    by 10³ in 20 iterations (d > n, no penalty) until rounding moved F."""
 
     def __init__(self, P: np.ndarray) -> None:
         self.chol = None
         try:
-            self.chol = scipy.linalg.cho_factor(P, lower=True, check_finite=False)
+            L, low = scipy.linalg.cho_factor(P, lower=True, check_finite=False)
+            piv = np.abs(np.diag(L))
+            if piv.min() > _PIVOT_RTOL * piv.max():
+                self.chol = (L, low)
+                return
         except np.linalg.LinAlgError:
-            w, Q = np.linalg.eigh(0.5 * (P + P.T))
-            keep = w > max(float(w.max(initial=0.0)), 0.0) * PSD_RCOND
-            self.Q, self.inv = Q[:, keep], 1.0 / w[keep]
+            pass
+        w, Q = np.linalg.eigh(0.5 * (P + P.T))
+        keep = w > max(float(w.max(initial=0.0)), 0.0) * PSD_RCOND
+        self.Q, self.inv = Q[:, keep], 1.0 / w[keep]
 
     def solve(self, r: np.ndarray) -> np.ndarray:
         if self.chol is not None:

@@ -107,14 +107,18 @@ def test_solve_psd_keeps_data_curvature_next_to_huge_irls_weights():
 
 
 def test_ridge_is_a_proximal_guard_monotone_and_same_fixed_point():
-    # d > n and no penalty: G is singular, so the pcg preconditioner is not positive definite
-    # and the V-step falls back to the dense system. Under a small memory budget that is
-    # refused; ridge > 0 makes pcg applicable and reaches the same objective, monotonically.
+    # d > n and no penalty: G is singular, so the pcg preconditioner is not positive definite.
+    # pcg applies it as a pseudo-inverse (it no longer falls back to the dense system, which
+    # a small memory budget refuses); ridge > 0 makes it positive definite. Both reach the
+    # dense solver's objective, monotonically.
     ds = make_tral_instance(n=15, modality_sizes=(6, 6, 6), n_classes=3, seed=2)
     prob = ct.TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.0, 0.0)
     with pytest.raises(ct.DataError, match="ridge > 0"):
-        solve(prob, "mm", linear_solver="pcg", memory_budget=1000)
+        solve(prob, "mm", linear_solver="dense", memory_budget=1000)
     plain = solve(prob, "mm", max_iter=3000, tol=1e-12)
+    singular_pcg = solve(prob, "mm", max_iter=3000, tol=1e-12, linear_solver="pcg", memory_budget=1000)
+    assert not singular_pcg.increases(rtol=1e-9)
+    assert singular_pcg.objective == pytest.approx(plain.objective, rel=1e-9)
     ridged = solve(prob, "mm", max_iter=3000, tol=1e-12, ridge=1e-3, linear_solver="pcg", memory_budget=1000)
     assert ridged.guards["ridge"] == 1e-3
     assert not ridged.increases(rtol=1e-9)
