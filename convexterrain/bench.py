@@ -5,12 +5,15 @@ measured in the same run, and every row checks that its solvers reached the same
 objective (a wrong fast answer is worse than a slow one): ``agrees`` is false when a
 solver's F exceeds the best F of its row by more than ``AGREE_RTOL`` relative.
 BLAS is limited to one thread (threadpoolctl) so that ratios do not depend on how many
-cores other processes leave free. Peak memory is ``tracemalloc``'s peak of one run.
+cores other processes leave free. Peak memory is ``tracemalloc``'s peak of one run, except in
+the n-scaling rows, which report the peak resident memory (:class:`_PeakRSS`).
 
 Rows: Eq. (3) (fast, Clarabel on compressed and raw X, SCS, mm, skglm, celer, the
 floor G = XᵀX plus one Cholesky of G); full TRAL at the paper's λ and at a λ that zeros
 about half the modalities; fit time versus n through the chunked statistics; a λ path
-of 20 values against 20 cold fits; prediction throughput and single-frame latency.
+of 20 values against 20 cold fits; prediction throughput and single-frame latency. The full
+plan's n = 4·10⁶ × 500 row writes a 15 GiB memmap to the temporary directory (``TMPDIR``),
+and says so instead when there is not enough free space.
 skglm and celer are optional (``pip install convexterrain[bench]``); when absent their
 rows say so.
 """
@@ -202,20 +205,147 @@ def bench_tral(n: int, width: int, repeats: int, slow: bool) -> list[Row]:
     return rows
 
 
-def bench_scaling(ns: list[int], width: int, chunk_rows: int) -> list[Row]:
-    entries = []
+class _PeakRSS:
+    """Peak resident memory of this process while the block runs, sampled every 20 ms from
+    /proc/self/status (Linux): anonymous memory (what the process allocated) and file-backed
+    pages (a memmap's pages held in the page cache, clean and reclaimable without swap) apart.
+    Elsewhere both stay NaN. tracemalloc sees neither BLAS's buffers nor a memmap's pages."""
+
+    def __init__(self) -> None:
+        self.anon_mb = self.file_mb = float("nan")
+
+    @staticmethod
+    def _read() -> tuple[float, float] | None:
+        try:
+            with open("/proc/self/status") as fh:
+                kb = {k: float(v.split()[0]) for k, v in (ln.split(":", 1) for ln in fh) if k in ("RssAnon", "RssFile")}
+            return kb["RssAnon"] / 1024, kb["RssFile"] / 1024
+        except (OSError, KeyError, ValueError):
+            return None
+
+    def __enter__(self) -> _PeakRSS:
+        import threading
+
+        self._stop = threading.Event()
+        first = self._read()
+        if first is None:
+            return self
+        self.anon_mb, self.file_mb = first
+
+        def sample() -> None:
+            while not self._stop.wait(0.02):
+                now = self._read()
+                if now is not None:
+                    self.anon_mb, self.file_mb = max(self.anon_mb, now[0]), max(self.file_mb, now[1])
+
+        self._thread = threading.Thread(target=sample, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if hasattr(self, "_thread"):
+            self._thread.join()
+
+
+def _scaling_model(width: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """The model of :func:`~convexterrain.data.synthetic.make_tral_instance` (10 modalities of
+    ``width``, the first 4 informative, c = 5, r = 2) with its parameters drawn once, so that
+    rows can be generated chunk by chunk, for any n, without holding X."""
+    rng = np.random.default_rng(seed)
+    d_inf, c, r = 4 * width, 5, 2
+    return {"means": rng.standard_normal((c, d_inf)), "w": 0.1 * rng.standard_normal((d_inf, r)),
+            "b": rng.uniform(0.2, 1.5, (c, r))}
+
+
+def _fill_rows(model: dict[str, np.ndarray], X: np.ndarray, Y: np.ndarray, Z: np.ndarray, chunk_rows: int,
+               seed: int = 0, progress: str | None = None) -> None:
+    """Rows of ``model`` written into X (n, d), Y (n, r), Z (n, c) (arrays or memmaps), one
+    chunk at a time from its own random stream (SeedSequence([seed, k]))."""
+    means, w, b = model["means"], model["w"], model["b"]
+    c, d_inf = means.shape
+    starts = range(0, X.shape[0], chunk_rows)
+    if progress:
+        from tqdm import tqdm
+
+        starts = tqdm(starts, desc=progress, unit="chunk")
+    for k, a in enumerate(starts):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
+        m = min(chunk_rows, X.shape[0] - a)
+        labels = rng.integers(0, c, m)
+        x = rng.standard_normal((m, X.shape[1]))
+        x[:, :d_inf] += means[labels]
+        X[a : a + m] = x
+        Y[a : a + m] = b[labels] + x[:, :d_inf] @ w + 0.1 * rng.standard_normal((m, w.shape[1]))
+        Z[a : a + m] = 0.0
+        Z[a + np.arange(m), labels] = 1.0
+
+
+def _scaling_row(n: int, X, Y, Z, width: int, lam: float, chunk_rows: int, extra: str) -> tuple:
+    """(label, total seconds, F, peak anon MB, note): the one pass and the solve on its statistics, timed apart."""
+    sizes = (width,) * 10
+    with _PeakRSS() as rss:
+        t0 = time.perf_counter()
+        stats = SufficientStatistics.from_arrays(X, Y, Z, chunk_rows=chunk_rows, progress=n >= 10**6)
+        t_pass = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = solve(TRALProblem(stats.least_squares_data(), sizes, lam, lam), "fast", tol=1e-6, max_iter=500)
+        t_solve = time.perf_counter() - t0
+    note = (f"one pass {t_pass:.3g} s + solve on the statistics {t_solve:.3g} s ({res.n_iter} outer iterations, "
+            f"{res.status}); peak RSS {rss.anon_mb:.0f} MB anonymous + {rss.file_mb:.0f} MB file-backed; {extra}")
+    return (f"n = {n}", t_pass + t_solve, res.objective, rss.anon_mb, note)
+
+
+def bench_scaling(ns: list[int], width: int, chunk_rows: int, memmap_ns: tuple[int, ...] = (),
+                  memmap_dtype: str = "float64") -> list[Row]:
+    """Fit time versus n through the chunked statistics, the pass and the solve timed apart.
+
+    Every n draws its rows from one model (:func:`_scaling_model`) with λ scaled with n (the
+    same per-sample penalty), so the solve on the statistics meets a similar problem at every
+    n and "fit time grows only through the one pass" can be read off the two columns. The
+    ``memmap_ns`` rows are written in chunks to a numpy memmap in a temporary directory
+    (``tempfile``: set TMPDIR to choose the disk), checked for free space first and deleted
+    afterwards; only the pass reads it. ``memmap_dtype="float32"`` halves the file; each
+    chunk is widened to float64 before its products (:meth:`SufficientStatistics.update`).
+    Peak memory is RSS (:class:`_PeakRSS`), the "peak MB" column its anonymous part.
+    """
+    import shutil
+    import tempfile
+
+    model = _scaling_model(width)
+    d, entries = 10 * width, []
     for n in ns:
-        X, Y, Z, sizes = _tral_instance(n, width)
-
-        def fit(X=X, Y=Y, Z=Z, sizes=sizes, lam=0.1 * n / ns[0]):
-            stats = SufficientStatistics.from_arrays(X, Y, Z, chunk_rows=chunk_rows)
-            return solve(TRALProblem(stats.least_squares_data(), sizes, lam, lam), "fast", tol=1e-6, max_iter=500)
-
-        t, res, peak = _measure(fit, 1)
-        t_pass, _, _ = _measure(lambda X=X, Y=Y, Z=Z: SufficientStatistics.from_arrays(X, Y, Z, chunk_rows), 1)
-        entries.append((f"n = {n}", t, res.objective, peak, f"one pass {t_pass:.3g} s; {res.status}; "
-                        "λ scaled with n (same per-sample penalty)"))
-    rows = _finish(f"fit time versus n (chunked statistics, d = {10 * width}, {chunk_rows} rows per chunk)",
+        X, Y, Z = np.empty((n, d)), np.empty((n, 2)), np.empty((n, 5))
+        _fill_rows(model, X, Y, Z, chunk_rows)
+        entries.append(_scaling_row(n, X, Y, Z, width, 0.1 * n / ns[0], chunk_rows, "in memory"))
+        del X, Y, Z
+    for n in memmap_ns:
+        itemsize = np.dtype(memmap_dtype).itemsize
+        need = n * (d + 7) * itemsize
+        tmp = tempfile.gettempdir()
+        free = shutil.disk_usage(tmp).free
+        if free < 1.1 * need:
+            entries.append((f"n = {n}", float("nan"), float("nan"), 0.0, f"memmap not run: needs {need / 2**30:.1f} "
+                            f"GiB, {free / 2**30:.1f} GiB free in the temporary directory (set TMPDIR)"))
+            continue
+        folder = Path(tempfile.mkdtemp(prefix="convexterrain-bench-", dir=tmp))
+        try:
+            arrays = [np.lib.format.open_memmap(folder / f"{k}.npy", mode="w+", dtype=memmap_dtype, shape=(n, w))
+                      for k, w in (("X", d), ("Y", 2), ("Z", 5))]
+            t0 = time.perf_counter()
+            _fill_rows(model, *arrays, chunk_rows, progress=f"writing the {n} x {d} memmap")
+            for a in arrays:
+                a.flush()
+            t_write = time.perf_counter() - t0
+            del arrays
+            X, Y, Z = (np.load(folder / f"{k}.npy", mmap_mode="r") for k in ("X", "Y", "Z"))
+            entries.append(_scaling_row(n, X, Y, Z, width, 0.1 * n / ns[0], chunk_rows,
+                                        f"{memmap_dtype} memmap of {need / 2**30:.1f} GiB (written in {t_write:.0f} s, "
+                                        "not counted; read back partly from the page cache)"))
+            del X, Y, Z
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+    rows = _finish(f"fit time versus n (chunked statistics, d = {d}, {chunk_rows} rows per chunk)",
                    entries, f"n = {ns[0]}")
     for r in rows:
         r.agrees = None  # different problems: nothing to agree on
@@ -263,24 +393,73 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
                    "one cold fit (smallest λ)")
 
 
-def bench_predict(width: int, n_frames: int, repeats: int) -> list[Row]:
-    X, Y, Z, sizes = _tral_instance(2000, width)
-    model = TRAL(solver="fast", tol=1e-6).fit(X, Y, Z.argmax(1), sizes)
-    frames = np.random.default_rng(1).standard_normal((n_frames, X.shape[1]))
-    W, b = model.V_ @ model.U_, model.y_mean_ - model.x_mean_ @ model.V_ @ model.U_
-    one = frames[:1]
-    t_batch, _, peak = _measure(lambda: model.predict(frames), repeats)
-    t_raw, _, _ = _measure(lambda: frames @ W + b, repeats)
-    k = 2000
-    t_single = _measure(lambda: [model.predict(one) for _ in range(k)], 3)[0] / k
-    t_single_raw = _measure(lambda: [one @ W + b for _ in range(k)], 3)[0] / k
-    entries = [
-        (f"TRAL.predict, {n_frames} frames", t_batch, float("nan"), peak, f"{n_frames / t_batch:.3g} frames/s"),
-        (f"x @ W + b, {n_frames} frames", t_raw, float("nan"), 0.0, f"{n_frames / t_raw:.3g} frames/s"),
-        ("TRAL.predict, one frame", t_single, float("nan"), 0.0, f"{t_single * 1e6:.3g} µs (validation included)"),
-        ("x @ W + b, one frame", t_single_raw, float("nan"), 0.0, f"{t_single_raw * 1e6:.3g} µs"),
-    ]
-    return _finish(f"prediction, d = {10 * width}, r = 2", entries, f"TRAL.predict, {n_frames} frames")
+#: The ten feature modalities of the project's implementation of the TRAL paper's features
+#: (HOG, colour, LBP on colour and depth, elevation, normals, variance, IMU, odometry;
+#: ``convexterrain.repro.default_dataset()``): d = 561. The paper does not print d.
+PAPER_MODALITIES = (144, 144, 32, 59, 59, 23, 14, 24, 54, 8)
+
+
+def _two_step_predict(model: TRAL, X: np.ndarray) -> np.ndarray:
+    """What ``TRAL.predict`` did before the fused read-out: the general validation of the
+    frames (twice: ``predict`` and ``decision_function`` each checked X) and (XV + b)U."""
+    from ._validation import as_float_matrix
+
+    as_float_matrix(X, "X")
+    X = as_float_matrix(X, "X")
+    return (X @ model.V_ + model.intercept_) @ model.U_
+
+
+def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: str = "") -> list[Row]:
+    """Batch throughput and single-frame latency of ``TRAL.predict`` against the bare
+    product ``X @ W + b`` and against one plain numpy pass over the same frames (``X.sum()``:
+    the memory-bandwidth bound of anything that reads them), float64 and float32 frames."""
+    ds = make_tral_instance(n=2000, modality_sizes=sizes, n_classes=5, n_controls=2, n_informative=4, seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExistenceWarning)
+        model = TRAL(solver="fast", tol=1e-6).fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    d = ds.X.shape[1]
+    W, b = model.V_ @ model.U_, model.intercept_ @ model.U_
+    f64 = np.random.default_rng(1).standard_normal((n_frames, d))
+    gb = f64.nbytes / 1e9
+    entries = []
+    t_ref, _, peak = _measure(lambda: model.predict(f64), repeats)
+    entries.append((f"TRAL.predict, {n_frames} frames, float64", t_ref, float("nan"), peak,
+                    f"{n_frames / t_ref:.3g} frames/s"))
+    t, _, _ = _measure(lambda: f64 @ W + b, repeats)
+    entries.append(("x @ W + b (no validation), float64", t, float("nan"), 0.0, f"{n_frames / t:.3g} frames/s"))
+    t, _, _ = _measure(lambda: _two_step_predict(model, f64), 1)
+    entries.append(("previous predict: validation + (XV + b)U, float64", t, float("nan"), 0.0,
+                    f"{n_frames / t:.3g} frames/s"))
+    t, _, _ = _measure(f64.sum, repeats)
+    entries.append(("read bound: frames.sum(), float64", t, float("nan"), 0.0, f"{gb:.2f} GB at {gb / t:.3g} GB/s"))
+    f32 = f64.astype(np.float32)
+    f64 = None  # free the float64 frames before timing the float32 ones
+    t, _, peak = _measure(lambda: model.predict(f32), repeats)
+    entries.append((f"TRAL.predict, {n_frames} frames, float32", t, float("nan"), peak,
+                    f"{n_frames / t:.3g} frames/s"))
+    t, _, _ = _measure(f32.sum, repeats)
+    entries.append(("read bound: frames.sum(), float32", t, float("nan"), 0.0,
+                    f"{gb / 2:.2f} GB at {gb / 2 / t:.3g} GB/s"))
+    f32 = None
+    x = np.random.default_rng(2).standard_normal(d)
+    one = x[None]
+    k = 2000  # calls per timed run; the note adds the fastest of the runs (the least disturbed)
+    for name, fn, note in [
+        ("TRAL.predict, one frame (d,)", lambda: model.predict(x), "validation included"),
+        ("TRAL.predict, one frame (1, d)", lambda: model.predict(one), "validation included"),
+        ("previous predict, one frame (1, d)", lambda: _two_step_predict(model, one), ""),
+        ("x @ W + b, one frame", lambda: x @ W + b, "no validation"),
+    ]:
+        runs = []
+        for _ in range(7):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                fn()
+            runs.append((time.perf_counter() - t0) / k)
+        t = statistics.median(runs)
+        entries.append((name, t, float("nan"), 0.0,
+                        f"{t * 1e6:.3g} µs (fastest run {min(runs) * 1e6:.3g} µs){'; ' + note if note else ''}"))
+    return _finish(f"prediction, d = {d}{label}, r = 2", entries, f"TRAL.predict, {n_frames} frames, float64")
 
 
 def machine() -> str:
@@ -306,17 +485,18 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
             # Seconds, not minutes: the test suite runs this (tests/test_bench.py).
             ("Eq. (3)", lambda: bench_eq3(400, reps, slow=False, peers=False, shrink=4)),
             ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
-            ("scaling", lambda: bench_scaling([500, 2000], 3, 500)),
+            ("scaling", lambda: bench_scaling([500, 2000], 3, 500, memmap_ns=(3000,))),
             ("path", lambda: bench_path(300, 3, 3, time_limit=5.0)),
-            ("predict", lambda: bench_predict(3, 20_000, reps)),
+            ("predict", lambda: bench_predict((3,) * 10, 20_000, reps)),
         ]
     else:
         plan = [
             ("Eq. (3)", lambda: bench_eq3(4000, reps, slow=True)),
             ("full TRAL", lambda: bench_tral(4000, 100, 1, slow=True)),
-            ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536)),
+            ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536, memmap_ns=(4_000_000,))),
             ("path", lambda: bench_path(4000, 20, 20, time_limit=120.0)),
-            ("predict", lambda: bench_predict(50, 1_000_000, reps)),
+            ("predict", lambda: bench_predict((50,) * 10, 1_000_000, reps)
+             + bench_predict(PAPER_MODALITIES, 1_000_000, reps, " (the paper's ten modalities)")),
         ]
     rows: list[Row] = []
     with threadpool_limits(limits=1, user_api="blas"):

@@ -18,9 +18,17 @@ import warnings
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.linalg.blas import dgemv as _gemv
 from sklearn.base import BaseEstimator
 
-from ._validation import as_float_matrix, check_magnitude, check_modality_sizes, check_rows, encode_terrain
+from ._validation import (
+    as_float_matrix,
+    check_magnitude,
+    check_modality_sizes,
+    check_numeric_dtype,
+    check_rows,
+    encode_terrain,
+)
 from .errors import DataError
 from .solvers import Fast, Solver, SolverResult, make_solver
 from .solvers.fast_vstep import VStepState
@@ -216,6 +224,7 @@ class TRAL(BaseEstimator):
                           stacklevel=3)
         elif not self.existence_.minimiser_exists:
             warnings.warn(self.existence_.summary(), ExistenceWarning, stacklevel=3)
+        self._readout()  # the fused weights of predict / decision_function, built once per fit
         return self
 
     def path(
@@ -288,24 +297,39 @@ class TRAL(BaseEstimator):
             raise DataError(f"X has {X.shape[1]} features but the model was fitted with {self.n_features_in_}")
         return X
 
-    def predict(self, X: object) -> np.ndarray:
-        """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept), (n, r).
+    def _readout(self) -> _Readout:
+        """The fused read-out of the fitted attributes, rebuilt when one of them is reassigned
+        (a refit, a model file load, a ``set_params(fit_intercept=...)``). Attributes changed
+        in place (``est.V_[0] = 1``) are not seen: assign new arrays instead."""
+        if not hasattr(self, "V_"):
+            raise DataError("this TRAL instance is not fitted yet; call fit first")
+        mode = self._intercept_mode()
+        cached = self.__dict__.get("_readout_cache")
+        # Identity, not equality: one comparison per attribute, a few hundred ns per call.
+        if (cached is None or cached.mode != mode or cached.V is not self.V_ or cached.U is not self.U_
+                or cached.intercept is not self.intercept_ or cached.x_mean is not self.x_mean_
+                or cached.y_mean is not self.y_mean_):
+            cached = self._readout_cache = _Readout(self.V_, self.U_, self.intercept_, self.x_mean_, self.y_mean_,
+                                                    mode)
+        return cached
 
-        For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem).
+    def predict(self, X: object) -> np.ndarray:
+        """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept): (n, r) for frames X (n, d),
+        (r,) for one frame x (d,).
+
+        For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem). One
+        product with the precomputed VU (:class:`_Readout`); float32 frames are read as
+        they are, block by block (:data:`PREDICT_BLOCK_BYTES`).
         """
-        X = self._check_fitted_x(X)
-        if self._intercept_mode() == "centre":
-            return (X - self.x_mean_) @ self.V_ @ self.U_ + self.y_mean_
-        return self.decision_function(X) @ self.U_
+        return self._readout().apply(X, "controls", self.n_features_in_)
 
     def decision_function(self, X: object) -> np.ndarray:
-        """Terrain scores ``Vᵀx`` plus the intercept, (n, c)."""
-        X = self._check_fitted_x(X)
-        return X @ self.V_ + self.intercept_
+        """Terrain scores ``Vᵀx`` plus the intercept: (n, c), or (c,) for one frame (d,)."""
+        return self._readout().apply(X, "scores", self.n_features_in_)
 
     def predict_terrain(self, X: object) -> np.ndarray:
-        """Terrain label of the largest score, (n,)."""
-        return self.classes_[np.argmax(self.decision_function(X), axis=1)]
+        """Terrain label of the largest score: (n,), or one label for one frame (d,)."""
+        return self.classes_[self._readout().apply(X, "terrain", self.n_features_in_)]
 
     def score(self, X: object, Y: object) -> float:
         """Coefficient of determination R² of the controls (scikit-learn's regressor score)."""
@@ -333,3 +357,113 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
         return a / s if s > 0 else np.full_like(a, np.nan)
 
     return {"terrain": normalise(terrain), "behavior": normalise(behavior)}
+
+
+#: Bytes of float64 frames per block of batch prediction: about an L2 cache, so that a
+#: float32 block widened to float64 is read from cache by the product, and the finite check
+#: runs on each block's outputs. 512 KiB is 131 rows at d = 500; at n = 5·10⁵, d = 500, blocks
+#: of 128 rows were 1.3-1.8x faster than blocks of 512-4096 (float64 and float32 frames).
+PREDICT_BLOCK_BYTES = 2**19
+
+
+class _Readout:
+    """Controls, terrain scores and a finite check in one matrix (the fitted model at prediction).
+
+    ``WT`` (r + 1 + c, d) stacks (VU)ᵀ, a row of ones and Vᵀ, ``bias`` the matching
+    offsets, so that ``WT x + bias`` is [ŷ; Σx; ẑ]. Controls use rows 0..r, scores rows
+    r..r+c: each is a contiguous slice whose product also gives Σ_l x_l. That sum is NaN or
+    ±inf whenever x holds a NaN or an inf (its weights are ones, so no BLAS can skip them as
+    zeros, which a zeroed modality's rows of V would allow), so checking the few outputs
+    replaces a pass of ``np.isfinite`` over the frames; only a frame that fails is examined
+    again, to name the problem. The product is taken as ``WT @ blockᵀ`` on blocks of about
+    an L2 cache (:data:`PREDICT_BLOCK_BYTES`): a short-and-wide GEMM, which OpenBLAS ran
+    within 1.5× of one numpy pass over the frames, where ``X @ W`` with 3–8 columns was
+    1.4–2× slower (one BLAS thread; bench.py's prediction section has the rows).
+    """
+
+    __slots__ = ("WT", "bias", "parts", "r", "c", "mode", "V", "U", "intercept", "x_mean", "y_mean")
+
+    def __init__(self, V: np.ndarray, U: np.ndarray, intercept: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray,
+                 mode: str) -> None:
+        (d, c), r = V.shape, U.shape[1]
+        W_y = V @ U
+        # "centre": ŷ = (x − x̄)VU + ȳ; otherwise ŷ = (xV + b)U.
+        b_y = y_mean - x_mean @ W_y if mode == "centre" else intercept @ U
+        self.WT = np.empty((r + 1 + c, d))
+        self.WT[:r], self.WT[r], self.WT[r + 1 :] = W_y.T, 1.0, V.T
+        self.bias = np.concatenate([b_y, [0.0], intercept])
+        # Per output: (rows of WT, their offsets, the outputs kept, i.e. without the Σx row).
+        rows = {"controls": slice(0, r + 1), "scores": slice(r, None)}
+        keep = {"controls": slice(0, r), "scores": slice(1, None)}
+        self.parts = {k: (self.WT[rows[k]], self.bias[rows[k]], keep[k]) for k in ("controls", "scores")}
+        self.parts["terrain"] = self.parts["scores"]
+        self.r, self.c, self.mode = r, c, mode
+        self.V, self.U, self.intercept, self.x_mean, self.y_mean = V, U, intercept, x_mean, y_mean
+
+    def apply(self, X: object, what: str, d: int) -> np.ndarray:
+        """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or one frame (d,)."""
+        X = _frames(X, d)
+        W, b, keep = self.parts[what]
+        if X.ndim == 1 or X.shape[0] == 1:
+            # One frame: BLAS's gemv called directly computes W x + b in one call and, unlike
+            # numpy's products, raises no floating-point warnings (inf · 0 or an overflow are
+            # refused just below); np.errstate around a numpy product cost more than the product.
+            out = _gemv(1.0, W.T, X.reshape(-1), beta=1.0, y=b, trans=1)
+            if not np.isfinite(out).all():
+                _refuse(X, 0)
+            out = np.argmax(out[keep]) if what == "terrain" else out[keep]
+            return out if X.ndim == 1 else out[None]
+        # inf · 0 and overflows are refused with a DataError below, not also warned about.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._apply_blocks(X, W, b, keep, what == "terrain")
+
+    def _apply_blocks(self, X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terrain: bool) -> np.ndarray:
+        d = X.shape[1]
+        n, step = X.shape[0], max(1, PREDICT_BLOCK_BYTES // (8 * d))
+        result = np.empty(n, dtype=np.intp) if terrain else np.empty((n, len(b) - 1))
+        # float32 frames are widened one block at a time into one buffer (numpy's mixed-type
+        # product widened each block into a fresh array, 2-8x slower than the float64 frames).
+        wide = np.empty((min(step, n), d)) if X.dtype != np.float64 else None
+        for a in range(0, n, step):
+            block = X[a : a + step]
+            if wide is not None:
+                np.copyto(wide[: len(block)], block)
+                block = wide[: len(block)]
+            out = W @ block.T
+            out += b[:, None]
+            if not np.isfinite(out).all():
+                _refuse(X[a : a + step], a)
+            result[a : a + step] = np.argmax(out[keep], axis=0) if terrain else out[keep].T
+        return result
+
+
+def _frames(X: object, d: int) -> np.ndarray:
+    """Frames as a float array (n, d) or one frame (d,), without copying float32 / float64
+    input and without the finite check (done on the outputs, :class:`_Readout`)."""
+    if isinstance(X, np.ndarray) and X.dtype.char in "fd":  # float32, float64 (either byte order)
+        X = np.asarray(X)  # a memmap or a matrix as a plain view, no copy
+    else:
+        check_numeric_dtype(X, "X")  # strings, complex, dates, sparse: the general rule and its messages
+        try:
+            X = np.asarray(X, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise DataError(f"X must be numeric, got {type(X).__name__}: {exc}") from None
+    if X.ndim not in (1, 2):
+        raise DataError(f"X must be one frame (d,) or frames (n, d), got shape {X.shape}")
+    if X.size == 0:
+        raise DataError(f"X is empty (shape {X.shape})")
+    if X.shape[-1] != d:
+        one = " (a 1-D X is one frame)" if X.ndim == 1 else ""
+        raise DataError(f"X has {X.shape[-1]} features but the model was fitted with {d}{one}")
+    return X
+
+
+def _refuse(block: np.ndarray, first_row: int) -> None:
+    """Name what made a block's outputs non-finite: NaN / inf frames, or an overflow."""
+    finite = np.isfinite(block)
+    if not finite.all():
+        rows = np.flatnonzero(~finite.all(axis=-1)) if block.ndim == 2 else np.zeros(1, int)
+        where = f" (first in row {first_row + int(rows[0])})" if block.ndim == 2 else ""
+        raise DataError(f"X contains {int(finite.size - np.count_nonzero(finite))} NaN or Inf value(s){where}")
+    raise DataError("X has entries so large that the predictions overflow float64; rescale it as the training "
+                    "features were")
