@@ -59,6 +59,7 @@ from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .base import Solver, StepInterrupted
 from .fast_gap import Gap, u_step_gap, v_step_gap
+from .fast_joint import joint_newton
 from .fast_ustep import solve_u_step
 from .fast_vstep import StepResult, VStepState, _anderson, solve_v_step
 from .result import SolverResult
@@ -66,6 +67,8 @@ from .result import SolverResult
 DEFAULT_TOL = 1e-6
 # Outer iterates combined by each Anderson extrapolation (every K alternations).
 OUTER_ANDERSON_K = 3
+# Halvings of the extrapolation step tried before it is given up (:func:`_backtrack`).
+BACKTRACK_STEPS = 6
 
 
 def representation_step(
@@ -127,6 +130,33 @@ def _objective(problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> float:
     return VStepDatafit.from_data(problem.data, U).value(V) + pen
 
 
+def _backtrack(problem: TRALProblem, x: np.ndarray, x_acc: np.ndarray, v_shape: tuple[int, int],
+               u_shape: tuple[int, int]) -> np.ndarray | None:
+    """The best of x + β(x_acc − x), β = 1, 1/2, 1/4, ..., that lowers F below F(x), or None.
+
+    Why a line search: on the bench's instance at the λ zeroing half the modalities the
+    alternation drifts for 130 iterations along a nearly flat valley (‖U‖ from 7 to 19),
+    the full Anderson point overshoots it (F up by 10² to 10⁵) and was rejected 43 times in
+    45, while β = 1/2 or 1/4 lowered F by as much as 5 to 10 alternations. Halving stops
+    at the first β after a decrease that no longer improves on the one before.
+    """
+    def F(z: np.ndarray) -> float:
+        return _objective(problem, z[: x.size - u_shape[0] * u_shape[1]].reshape(v_shape),
+                          z[x.size - u_shape[0] * u_shape[1]:].reshape(u_shape))
+
+    f0 = F(x)
+    best, f_best, beta = None, f0, 1.0
+    for _ in range(BACKTRACK_STEPS):
+        z = x + beta * (x_acc - x)
+        fz = F(z)
+        if fz < f_best:
+            best, f_best = z, fz
+        elif best is not None:
+            break
+        beta *= 0.5
+    return best
+
+
 def _start(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 1 steps 1–2 (as :func:`.init.least_squares_init`) from the normal equations.
 
@@ -149,7 +179,9 @@ class Fast(Solver):
     tol : relative duality gap of both block steps at which to stop (default 1e-6).
     inner_max_iter : iteration limit of each block step.
     state : factorisations of G from an earlier fit on the same data (λ paths reuse it).
-    anderson : extrapolate the outer alternation (default True; False gives plain alternation).
+    anderson : extrapolate the outer alternation (default True). False gives the plain alternation:
+        no extrapolation and no joint Newton step.
+    joint : Newton on (V, U) jointly once the zero pattern has settled (default True; :mod:`.fast_joint`).
     **options : the other shared options of :class:`~convexterrain.solvers.base.Solver`.
 
     The result's ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds
@@ -164,8 +196,8 @@ class Fast(Solver):
     default_max_iter = 500
 
     def __init__(self, *, inner_max_iter: int = 10_000, state: VStepState | None = None, anderson: bool = True,
-                 **options: object) -> None:
-        self.inner_max_iter, self.state, self.anderson = inner_max_iter, state, anderson
+                 joint: bool = True, **options: object) -> None:
+        self.inner_max_iter, self.state, self.anderson, self.joint = inner_max_iter, state, anderson, joint
         self._pending_state: VStepState | None = None
         super().__init__(**options)
 
@@ -187,6 +219,8 @@ class Fast(Solver):
         self._pending_state = None
         self._outer: deque[np.ndarray] = deque(maxlen=OUTER_ANDERSON_K + 1)
         self._n_accepted, self._t, self._extrapolated = 0, 0, False
+        self._pattern: np.ndarray | None = None
+        self._joint_tried, self._n_joint = False, 0
         # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
         self._vgap = self._ugap = Gap(float("inf"), float("nan"))
         self._n_inner = {"v": 0, "u": 0}
@@ -203,7 +237,7 @@ class Fast(Solver):
             inner = max(0.5 * tol, 0.1 * self._vgap.relative)
             try:
                 res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
-                                     max_iter=self.inner_max_iter)
+                                     max_iter=self.inner_max_iter, polish=not self._joint_applies())
             except SolverError as exc:
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             V, self._n_inner["v"] = res_v.x, self._n_inner["v"] + res_v.n_iter
@@ -216,7 +250,42 @@ class Fast(Solver):
             except SolverError as exc:
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             U, self._ugap, self._n_inner["u"] = res_u.x, res_u.gap, self._n_inner["u"] + res_u.n_iter
-        return self._extrapolate(problem, V, U)
+        elif self._vgap.gap <= rtol_abs:
+            # Both gaps were met at the start of this step and nothing moved: extrapolating
+            # now would only postpone the stop.
+            self._t += 1
+            self._extrapolated = False
+            return V, U
+        joint = self._joint(problem, V, U)
+        return joint if joint is not None else self._extrapolate(problem, V, U)
+
+    def _joint_applies(self) -> bool:
+        """Whether the joint Newton step may still run on the current zero pattern."""
+        return self.joint and self.anderson and not self._joint_tried
+
+    def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Newton on the joint problem (:mod:`.fast_joint`) once the zero pattern of V is the
+        same at two consecutive outer iterations, kept when F drops; tried again after every
+        alternation that keeps the pattern, until an attempt makes no progress.
+        :meth:`stop` then measures nothing and the next step measures both gaps."""
+        pattern = V != 0
+        same = self._pattern is not None and np.array_equal(pattern, self._pattern)
+        self._pattern = pattern
+        if not same or not self._joint_applies():
+            if not same:
+                self._joint_tried = False
+            return None
+        F = _objective(problem, V, U)
+        out = joint_newton(problem.data, self._state.factor, V, U, problem.modality_sizes, problem.lam1,
+                           problem.lam2, 0.1 * self.tol * max(1.0, abs(F)))
+        if out is None or not out[2] < F:
+            self._joint_tried = True  # no progress on this pattern: not again until it changes
+            return None
+        self._t += 1
+        self._n_joint += 1
+        self._extrapolated = True
+        self._outer.clear()
+        return out[0], out[1]
 
     def _extrapolate(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Anderson extrapolation of the outer alternation (module docstring), kept only when
@@ -229,13 +298,13 @@ class Fast(Solver):
         if len(self._outer) == OUTER_ANDERSON_K + 1 and self._t % OUTER_ANDERSON_K == 0:
             x_acc = _anderson(list(self._outer))
             if x_acc is not None:
-                V_acc, U_acc = x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
-                if _objective(problem, V_acc, U_acc) < _objective(problem, V, U):
-                    self._outer.clear()
-                    self._outer.append(x_acc)
-                    self._n_accepted += 1
-                    self._extrapolated = True
-                    return V_acc, U_acc
+                x_acc = _backtrack(problem, self._outer[-1], x_acc, V.shape, U.shape)
+            if x_acc is not None:
+                self._outer.clear()
+                self._outer.append(x_acc)
+                self._n_accepted += 1
+                self._extrapolated = True
+                return x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
         return V, U
 
     def stop(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, history: list[float]) -> bool:
@@ -259,7 +328,7 @@ class Fast(Solver):
         }
         result.guards = {"tol": self.tol, "inner_max_iter": self.inner_max_iter, "inner_iterations": self._n_inner,
                          "gram": "eigh (singular)" if self._state.factor.singular else "cholesky",
-                         "anderson_accepted": self._n_accepted}
+                         "anderson_accepted": self._n_accepted, "joint_newton_accepted": self._n_joint}
         return result
 
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import scipy.linalg
@@ -113,8 +114,12 @@ def solve_v_step(
     rtol: float = 1e-6,
     max_iter: int = 10_000,
     time_limit: float | None = None,
+    polish: bool = True,
 ) -> StepResult:
     """Minimise the V-step to a relative duality gap ≤ ``rtol`` (module docstring).
+
+    ``polish=False`` skips FISTA's Newton polish (:mod:`.fast_newton`): the outer loop of
+    :class:`~.fast.Fast` does so while its joint Newton step (:mod:`.fast_joint`) applies.
 
     Raises
     ------
@@ -130,7 +135,7 @@ def solve_v_step(
     if U is None or lam2 == 0:
         run, method = _bcd, "bcd"
     else:
-        run, method = _fista, "fista"
+        run, method = partial(_fista, polish=polish), "fista"
     V, gap, n_iter = run(df, state, sizes, lam1, lam2, U, V0.copy(), rtol, max_iter, time_limit, t0)
     if gap.relative > rtol:
         raise SolverError(
@@ -284,7 +289,7 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
     return out
 
 
-def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
+def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):
     G, M, B = df.G, df.M, df.B
     L = 2.0 * state.gram_lmax * float(np.linalg.eigvalsh(M)[-1])
     if L <= 0:
@@ -340,7 +345,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             # Once the zero pattern has stopped changing, Newton on it (fast_newton says why);
             # kept only when its gap is smaller, tried once per pattern.
             support = X != 0
-            if last_support is not None and np.array_equal(support, last_support) and not tried:
+            if polish and last_support is not None and np.array_equal(support, last_support) and not tried:
                 tried = True
                 polished = newton_polish(df, state.factor, X, U, sizes, lam1, lam2, rtol)
                 if polished is not None and polished[1].gap < gap.gap:
