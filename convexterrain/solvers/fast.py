@@ -199,10 +199,14 @@ class Fast(Solver):
                  joint: bool = True, **options: object) -> None:
         self.inner_max_iter, self.state, self.anderson, self.joint = inner_max_iter, state, anderson, joint
         self._pending_state: VStepState | None = None
+        self._warm = False
         super().__init__(**options)
 
     def solve(self, problem: TRALProblem, V0: np.ndarray | None = None, U0: np.ndarray | None = None) -> SolverResult:
         """As :meth:`Solver.solve`; the default start comes from the normal equations (:func:`_start`)."""
+        # A start given by the caller (a λ path's previous solution) usually has the right zero
+        # pattern already: the first step then tries the joint Newton step before any V-step.
+        self._warm = V0 is not None
         if V0 is None and U0 is None and self.applies_to(problem) is None:
             self._pending_state = self.state or VStepState.build(problem.data.gram, problem.modality_sizes)
             V0, U0 = _start(problem, self._pending_state)
@@ -228,6 +232,11 @@ class Fast(Solver):
     def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
         data, sizes, lam1, lam2, tol = problem.data, problem.modality_sizes, problem.lam1, problem.lam2, self.tol
         rtol_abs = tol * max(1.0, abs(F))
+        if self._t == 0 and self._warm:
+            self._pattern = V != 0  # taken as settled (see solve)
+            joint = self._joint(problem, V, U)
+            if joint is not None:
+                return joint
         df_v = VStepDatafit.from_data(data, U)
         self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
         if self._vgap.gap > rtol_abs:
@@ -235,9 +244,12 @@ class Fast(Solver):
             # final tolerance is wasted; each step is solved to a tenth of the gap just
             # measured, and to tol/2 once that is below tol.
             inner = max(0.5 * tol, 0.1 * self._vgap.relative)
+            # FISTA's own Newton polish (V alone) costs about a joint Newton step: it is kept for
+            # V-steps near the final tolerance (a λ path's new zero pattern, say) and where the
+            # joint step does not apply, and skipped while the alternation is still far off.
             try:
                 res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
-                                     max_iter=self.inner_max_iter, polish=not self._joint_applies())
+                                     max_iter=self.inner_max_iter, polish=inner <= 10 * tol or not self._joint_applies())
             except SolverError as exc:
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             V, self._n_inner["v"] = res_v.x, self._n_inner["v"] + res_v.n_iter
@@ -277,7 +289,7 @@ class Fast(Solver):
             return None
         F = _objective(problem, V, U)
         out = joint_newton(problem.data, self._state.factor, V, U, problem.modality_sizes, problem.lam1,
-                           problem.lam2, 0.1 * self.tol * max(1.0, abs(F)))
+                           problem.lam2, 0.01 * self.tol * max(1.0, abs(F)))
         if out is None or not out[2] < F:
             self._joint_tried = True  # no progress on this pattern: not again until it changes
             return None

@@ -54,6 +54,7 @@ def secular_root(e: np.ndarray, beta: np.ndarray, slope: np.ndarray, level: np.n
     lo, hi = lo_b.astype(float), hi_b.astype(float)
     hi = np.maximum(hi, lo)
     t = 0.5 * (lo + hi)
+    conv = np.zeros(t.shape, dtype=bool)
     for _ in range(_NEWTON_ITER):
         f, df = f_and_df(t)
         # f is decreasing through the root for slope > 0 and increasing for slope = 0;
@@ -62,12 +63,17 @@ def secular_root(e: np.ndarray, beta: np.ndarray, slope: np.ndarray, level: np.n
         lo = np.where(right, t, lo)
         hi = np.where(right, hi, t)
         with np.errstate(divide="ignore", invalid="ignore"):
-            t_new = t - f / df
+            step = f / df
+        # A Newton correction at the rounding level of t means t is the root to rounding.
+        # Tested before the bracket safeguard: at the root the sign of f is rounding noise,
+        # the correction can point just outside the bracket, and the bisection fallback then
+        # took ~50 more halvings per column (most of Eq. (3)'s block-update time).
+        conv |= np.isfinite(step) & (np.abs(step) <= 4e-16 * np.maximum(np.abs(t), 1e-300))
+        t_new = t - step
         bad = ~np.isfinite(t_new) | (t_new <= lo) | (t_new >= hi)
         t_new = np.where(bad, 0.5 * (lo + hi), t_new)
-        done = np.abs(t_new - t) <= 4e-16 * np.maximum(np.abs(t), 1e-300)
-        t = t_new
-        if done.all() or np.all(hi - lo <= 4e-16 * np.maximum(hi, 1e-300)):
+        t = np.where(conv, t, t_new)
+        if conv.all() or np.all(conv | (hi - lo <= 4e-16 * np.maximum(hi, 1e-300))):
             break
     return t
 
