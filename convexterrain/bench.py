@@ -32,6 +32,7 @@ import numpy as np
 
 from ._io import atomic_write
 from .data.synthetic import make_tral_instance
+from .errors import DataError
 from .estimators import TRAL, ExistenceWarning
 from .solvers import fast, representation_learning, solve
 from .tral import TRALProblem
@@ -41,6 +42,9 @@ from .tral.stats import LeastSquaresData
 from .tral.thresholds import lambda_max, modality_thresholds
 
 AGREE_RTOL = 1e-8
+# The floor takes a fraction of a second: always the median of this many runs (it is the
+# denominator of the full-TRAL ratios, and one run of it varied 0.08–0.25 s on a shared machine).
+FLOOR_REPEATS = 5
 EQ3_SIZES = (64,) * 6 + (32,) * 4 + (8,) * 2  # the issue's 12 modalities, d = 528
 
 
@@ -134,7 +138,7 @@ def bench_eq3(n: int, repeats: int, slow: bool, peers: bool = True, shrink: int 
         return fast.representation_step(data, sizes, lam1, rtol=1e-9).x
 
     entries = []
-    t, _, peak = _measure(floor, repeats)
+    t, _, peak = _measure(floor, max(repeats, FLOOR_REPEATS))
     entries.append(("floor: G = XᵀX + Cholesky", t, float("nan"), peak, ""))
     solvers: list[tuple[str, Callable[[], np.ndarray], str]] = [
         ("fast", fast_fit, "relative gap 1e-9"),
@@ -186,7 +190,7 @@ def bench_tral(n: int, width: int, repeats: int, slow: bool) -> list[Row]:
             return solve(p, "fast", tol=1e-6, max_iter=500, time_limit=600)
 
         entries = []
-        t, _, peak = _measure(floor, repeats)
+        t, _, peak = _measure(floor, max(repeats, FLOOR_REPEATS))
         entries.append(("floor: G = XᵀX + Cholesky", t, float("nan"), peak, ""))
         t, res, peak = _measure(fast_fit, repeats)
         p = TRALProblem.from_arrays(X, Y, Z, sizes, lam, lam)
@@ -246,7 +250,8 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExistenceWarning)  # counted in the note instead
-        t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, terrain, sizes), 1)
+        # The denominator of the row: the median of three cold fits (a second or less each).
+        t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, terrain, sizes), 3)
         t_path, res_path, peak_p = _measure(path, 1)
         t_cold, res_cold, peak_c = _measure(cold, 1)
     rel = [(a.objective - b.objective) / max(1.0, abs(b.objective)) for a, b in zip(res_path, res_cold)]
@@ -295,7 +300,11 @@ def machine() -> str:
             "BLAS limited to 1 thread")
 
 
-def run(quick: bool, repeats: int | None = None) -> list[Row]:
+SECTIONS = ("eq3", "tral", "scaling", "path", "predict")
+
+
+def run(quick: bool, repeats: int | None = None, only: tuple[str, ...] | None = None) -> list[Row]:
+    """The whole plan, or the sections named in ``only`` (of :data:`SECTIONS`), in plan order."""
     from threadpoolctl import threadpool_limits
     from tqdm import tqdm
 
@@ -304,20 +313,25 @@ def run(quick: bool, repeats: int | None = None) -> list[Row]:
     if quick:
         plan = [
             # Seconds, not minutes: the test suite runs this (tests/test_bench.py).
-            ("Eq. (3)", lambda: bench_eq3(400, reps, slow=False, peers=False, shrink=4)),
-            ("full TRAL", lambda: bench_tral(300, 3, reps, slow=False)),
+            ("eq3", lambda: bench_eq3(400, reps, slow=False, peers=False, shrink=4)),
+            ("tral", lambda: bench_tral(300, 3, reps, slow=False)),
             ("scaling", lambda: bench_scaling([500, 2000], 3, 500)),
             ("path", lambda: bench_path(300, 3, 3, time_limit=5.0)),
             ("predict", lambda: bench_predict(3, 20_000, reps)),
         ]
     else:
         plan = [
-            ("Eq. (3)", lambda: bench_eq3(4000, reps, slow=True)),
-            ("full TRAL", lambda: bench_tral(4000, 100, 1, slow=True)),
+            ("eq3", lambda: bench_eq3(4000, reps, slow=True)),
+            ("tral", lambda: bench_tral(4000, 100, 1, slow=True)),
             ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536)),
             ("path", lambda: bench_path(4000, 20, 20, time_limit=120.0)),
             ("predict", lambda: bench_predict(50, 1_000_000, reps)),
         ]
+    if only is not None:
+        unknown = sorted(set(only) - set(SECTIONS))
+        if unknown:
+            raise DataError(f"unknown bench section(s) {unknown}; choose from {list(SECTIONS)}")
+        plan = [(name, job) for name, job in plan if name in only]
     rows: list[Row] = []
     with threadpool_limits(limits=1, user_api="blas"):
         for _, job in tqdm(plan, desc="bench", unit="section"):

@@ -44,3 +44,11 @@ def test_bench_markdown_marks_skipped_and_disagreeing_rows():
 def test_bench_subcommand_is_registered():
     args = build_parser().parse_args(["bench", "--quick", "--out", "x"])
     assert args.quick and args.out == "x"
+
+
+def test_bench_only_runs_the_named_sections(tmp_path, capsys):
+    assert main(["bench", "--quick", "--only", "path", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    text = (tmp_path / "BENCHMARKS.md").read_text()
+    assert "### λ path" in text and "### Eq. (3)" not in text and "### full TRAL" not in text
+    assert main(["bench", "--quick", "--only", "nope", "--out", str(tmp_path)]) == 2

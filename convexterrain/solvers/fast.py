@@ -8,7 +8,9 @@ first-order method that produces exact zeros and stops on a duality gap:
   λ2 = 0; when λ2 > 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A
   until the zero pattern settles, then Newton's method on that pattern
   (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why);
-* U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`).
+* U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`);
+* between them, a line-searched Anderson extrapolation of (V, U) and, once the zero
+  pattern has settled, Newton steps on the joint problem in (V, U) (:mod:`.fast_joint`).
 
 Why these choices, from profiles of the full fit (cProfile, one BLAS thread; n = 2000,
 d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
@@ -27,6 +29,31 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
    computed once), the SVD-based start on the n × d data (:func:`_start` uses the
    normal equations), and the extrapolation's F test on the n × d data (now from the
    statistics, :func:`_objective`).
+
+4. What the extrapolation could not fix: at the bench's λ that zeros half the modalities
+   (n = 4000, d = 1000, 6 of 10 modalities zero) the alternation still took 136 outer
+   iterations and accepted 2 extrapolations in 45 tries. Traced: the landscape, not the
+   inner steps. F(V, U) falls along a long, nearly flat valley in which V and U must move
+   together (‖U‖ went from 7 to 19 while each block step sat near its own optimum), the
+   "swamp" of alternating least squares; every full Anderson point overshot the curved
+   valley (F up by 10²–10⁵) while the same point at β = 1/2 or 1/4 of the step lowered F by
+   as much as 5–10 alternations. Two changes, each measured on that instance and on the
+   paper's λ:
+
+   * the extrapolation is line-searched: x + β(x_acc − x), β = 1, 1/2, 1/4, ..., the best
+     of the halvings that lowers F is kept (:func:`_backtrack`): 136 → 49 alternations;
+   * once the zero pattern of V is the same at two outer iterations, Newton's method on
+     the joint smooth problem in (V, U) restricted to that pattern (:mod:`.fast_joint`:
+     truncated preconditioned CG, a line search on F, the zero blocks held at zero), which
+     follows the valley: 136 → 4 outer iterations at the half-zero λ, 19 → 4 at the paper's
+     λ, each ending certified at a lower F than before (5068.758 against 5069.157;
+     915.5508 against 915.5713). Whether the pattern was right is not assumed: the next
+     step measures both block gaps, and a V-step that changes the pattern starts the test
+     of "two equal patterns" again. A warm start (a λ path) tries it first, before any
+     V-step: a λ path's neighbouring solutions mostly share their pattern.
+
+   FISTA's own Newton polish of the V-step alone is skipped while the joint step applies and
+   the V-step target is loose (it cost as much as a joint step and only served that target).
 
 Rejected: ADMM or Douglas–Rachford for the V-step in the eigenbasis of G (every prox
 closed form, but the rate depends on the penalty parameter against the spread of G's
@@ -248,8 +275,9 @@ class Fast(Solver):
             # V-steps near the final tolerance (a λ path's new zero pattern, say) and where the
             # joint step does not apply, and skipped while the alternation is still far off.
             try:
+                polish = inner <= 10 * tol or not self._joint_applies()
                 res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
-                                     max_iter=self.inner_max_iter, polish=inner <= 10 * tol or not self._joint_applies())
+                                     max_iter=self.inner_max_iter, polish=polish)
             except SolverError as exc:
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             V, self._n_inner["v"] = res_v.x, self._n_inner["v"] + res_v.n_iter

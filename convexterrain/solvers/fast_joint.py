@@ -63,13 +63,24 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     ``NEWTON_MAX_ITER`` steps, or when no step decreases F. ``None`` when it cannot start
     (an A-norm kink, V = 0) or made no progress.
     """
-    bl = _Blocks(sizes)
+    mod_on = np.sqrt(_Blocks(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
+    if not mod_on.any():
+        return None
     G, Cz, Cy = data.gram, data.xtz, data.xty
     c0 = data.zz + data.yy
+    rows = None
+    if not mod_on.all():
+        # Zero modalities stay zero and do not enter f: Newton runs on the rows of the others,
+        # with G restricted to them and factorised here (a d_S × d_S Cholesky, d_S the rows
+        # kept: at the bench's half-zero λ, 400 of 1000, and each product 6× cheaper).
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        rows = np.concatenate([np.arange(starts[j], starts[j + 1]) for j in np.flatnonzero(mod_on)])
+        G, Cz, Cy, V = G[np.ix_(rows, rows)], Cz[rows], Cy[rows], V[rows]
+        sizes = tuple(sizes[j] for j in np.flatnonzero(mod_on))
+        factor = GramFactor(G)
+        mod_on = np.ones(len(sizes), dtype=bool)
+    bl = _Blocks(sizes)
     free = bl.expand(np.sqrt(bl.block(V * V)) > 0)  # d × c: rows of the non-zero R-blocks
-    if not free.any():
-        return None
-    mod_on = np.sqrt(bl.block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
 
     def parts(X: np.ndarray, W: np.ndarray, GX: np.ndarray):
         XW = X @ W
@@ -176,4 +187,8 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
             break
     if not moved or not fx < f_start or not (np.all(np.isfinite(X)) and np.all(np.isfinite(W))):
         return None
+    if rows is not None:
+        X_full = np.zeros((data.d, X.shape[1]))
+        X_full[rows] = X
+        X = X_full
     return X, W, fx
