@@ -109,7 +109,8 @@ MAX_MAGNITUDE = 1e100
 
 def check_magnitude(a: np.ndarray, name: str) -> None:
     """Refuse a finite array whose non-zero entries are too large or too small to square (see MAX_MAGNITUDE)."""
-    amax = float(np.max(np.abs(a))) if a.size else 0.0
+    # max and −min rather than max(|a|): no temporary copy of a (a third of a fit's fixed cost at 4000 × 1000).
+    amax = max(float(np.max(a)), -float(np.min(a))) if a.size else 0.0
     if amax > MAX_MAGNITUDE or 0.0 < amax < 1.0 / MAX_MAGNITUDE:
         raise DataError(f"{name} has entries of magnitude up to {amax:.3g}, outside [1e-100, 1e100]: its sums of "
                         "squares would overflow or underflow float64; rescale it (e.g. standardise the features)")

@@ -259,11 +259,14 @@ class Fast(Solver):
     def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
         data, sizes, lam1, lam2, tol = problem.data, problem.modality_sizes, problem.lam1, problem.lam2, self.tol
         rtol_abs = tol * max(1.0, abs(F))
-        if self._t == 0 and self._warm:
-            self._pattern = V != 0  # taken as settled (see solve)
-            joint = self._joint(problem, V, U)
-            if joint is not None:
-                return joint
+        if self._t == 0:
+            # The start's zero pattern counts as the first of the two equal patterns; a warm
+            # start's is taken as settled (see solve) and the joint step tried at once.
+            self._pattern = V != 0
+            if self._warm:
+                joint = self._joint(problem, V, U)
+                if joint is not None:
+                    return joint
         df_v = VStepDatafit.from_data(data, U)
         self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
         if self._vgap.gap > rtol_abs:

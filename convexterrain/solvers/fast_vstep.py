@@ -300,6 +300,11 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, p
     slices = modality_slices(sizes)
     Gam = state.Gam
     prox_ra = RPlusAProx(U, sizes)
+    # The prox's inner dual iteration to 10⁻⁴ of this step's target (within [1e-13, 1e-8]):
+    # the point it returns is exact in its zeros either way, and far tighter than the
+    # target needs; at the bench's half-zero λ this halved to thirded the prox's work with
+    # the same FISTA iterations and the same F. The gap stays sound (any Γ in the balls).
+    prox_tol = min(1e-8, max(1e-13, 1e-4 * rtol))
 
     def prox(Z: np.ndarray) -> np.ndarray:
         nonlocal Gam
@@ -309,7 +314,7 @@ def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, p
             for g in slices:
                 Xt[g] = prox_a_rotated(Zt[g], s_pad, lam2 / L)
             return Xt @ P.T
-        X, Gam_p = prox_ra(Z, lam1 / L, lam2 / L, None if Gam is None else Gam / L)
+        X, Gam_p = prox_ra(Z, lam1 / L, lam2 / L, None if Gam is None else Gam / L, tol=prox_tol)
         Gam = L * Gam_p
         return X
 
