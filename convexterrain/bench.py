@@ -322,7 +322,7 @@ def run(quick: bool, repeats: int | None = None, only: tuple[str, ...] | None = 
     else:
         plan = [
             ("eq3", lambda: bench_eq3(4000, reps, slow=True)),
-            ("tral", lambda: bench_tral(4000, 100, 1, slow=True)),
+            ("tral", lambda: bench_tral(4000, 100, reps, slow=True)),  # mm runs once (its time limit)
             ("scaling", lambda: bench_scaling([4000, 40_000, 400_000], 50, 65_536)),
             ("path", lambda: bench_path(4000, 20, 20, time_limit=120.0)),
             ("predict", lambda: bench_predict(50, 1_000_000, reps)),

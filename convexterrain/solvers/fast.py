@@ -45,7 +45,7 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
    * once the zero pattern of V is the same at two outer iterations, Newton's method on
      the joint smooth problem in (V, U) restricted to that pattern (:mod:`.fast_joint`:
      truncated preconditioned CG, a line search on F, the zero blocks held at zero), which
-     follows the valley: 136 → 4 outer iterations at the half-zero λ, 19 → 4 at the paper's
+     follows the valley: 136 → 4 outer iterations at the half-zero λ, 19 → 3 at the paper's
      λ, each ending certified at a lower F than before (5068.758 against 5069.157;
      915.5508 against 915.5713). Whether the pattern was right is not assumed: the next
      step measures both block gaps, and a V-step that changes the pattern starts the test
@@ -167,9 +167,10 @@ def _backtrack(problem: TRALProblem, x: np.ndarray, x_acc: np.ndarray, v_shape: 
     45, while β = 1/2 or 1/4 lowered F by as much as 5 to 10 alternations. Halving stops
     at the first β after a decrease that no longer improves on the one before.
     """
+    nv = v_shape[0] * v_shape[1]
+
     def F(z: np.ndarray) -> float:
-        return _objective(problem, z[: x.size - u_shape[0] * u_shape[1]].reshape(v_shape),
-                          z[x.size - u_shape[0] * u_shape[1]:].reshape(u_shape))
+        return _objective(problem, z[:nv].reshape(v_shape), z[nv:].reshape(u_shape))
 
     f0 = F(x)
     best, f_best, beta = None, f0, 1.0
