@@ -82,27 +82,27 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     bl = _Blocks(sizes)
     free = bl.expand(np.sqrt(bl.block(V * V)) > 0)  # d × c: rows of the non-zero R-blocks
 
-    def parts(X: np.ndarray, W: np.ndarray, GX: np.ndarray):
+    def parts(X: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         XW = X @ W
         rn = np.sqrt(bl.block(X * X))  # (m, c)
         an = np.sqrt(bl.block((XW * XW).sum(axis=1)))  # (m,)
         return XW, rn, an
 
     def value(X: np.ndarray, W: np.ndarray, GX: np.ndarray) -> float:
-        XW, rn, an = parts(X, W, GX)
+        XW, rn, an = parts(X, W)
         GXW = GX @ W
         f = (float(np.sum(X * GX)) - 2.0 * float(np.sum(Cz * X)) + float(np.sum(XW * GXW))
              - 2.0 * float(np.sum(Cy * XW)) + c0)
         return f + lam1 * float(rn.sum()) + lam2 * float(an.sum())
 
     X, W, GX = V.copy(), U.copy(), G @ V
-    XW, rn, an = parts(X, W, GX)
+    XW, rn, an = parts(X, W)
     if lam2 > 0 and np.any((an <= 1e-12 * max(float(an.max(initial=0.0)), 1e-300)) & mod_on):
         return None
     fx = value(X, W, GX)
     f_start, moved = fx, False
     for _ in range(NEWTON_MAX_ITER):
-        XW, rn, an = parts(X, W, GX)
+        XW, rn, an = parts(X, W)
         if lam2 > 0 and np.any((an <= 0) & mod_on):
             break
         rn_e = bl.expand(rn)
