@@ -66,3 +66,11 @@ def test_scaling_memmap_row_is_skipped_without_disk_space(tmp_path, monkeypatch)
     monkeypatch.setattr(shutil, "disk_usage", lambda p: collections.namedtuple("u", "total used free")(1, 1, 10**6))
     row = bench.bench_scaling([400], 2, 128, memmap_ns=(4_000_000,))[-1]
     assert "memmap not run" in row.note and "GiB free" in row.note and np.isnan(row.seconds)
+
+
+def test_bench_only_runs_the_named_sections(tmp_path, capsys):
+    assert main(["bench", "--quick", "--only", "path", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    text = (tmp_path / "BENCHMARKS.md").read_text()
+    assert "### λ path" in text and "### Eq. (3)" not in text and "### full TRAL" not in text
+    assert main(["bench", "--quick", "--only", "nope", "--out", str(tmp_path)]) == 2
