@@ -23,7 +23,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     X, Y, Z, sizes = intercept_data(ds.X, ds.Y, ds.Z, ds.modality_sizes, args.intercept)
     names = [*ds.modality_names, BIAS_NAME] if args.intercept == "bias" else list(ds.modality_names)
     report = verification.run_suite(X, Y, Z, sizes, lam1=args.lam1, lam2=args.lam2, names=names,
-                                    time_budget=args.time_budget)
+                                    time_budget=args.time_budget, warm_start=() if args.cold else ("alternating",))
     report.params["intercept"] = args.intercept
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
@@ -58,5 +58,9 @@ def register(sub) -> None:
                    help="intercept treatment of Eq. (4) (default bias: a constant feature, as TRAL's default; "
                         "centre: the centred form of docs/mathematics.md §9; none: the data as given)")
     p.add_argument("--time-budget", type=float, default=22.0,
-                   help="seconds shared by the solvers (default 22); a solver stopped by it is INCOMPLETE, not FAIL")
+                   help="seconds shared by the solver calls (default 22); a solver stopped by it is INCOMPLETE, not "
+                        "FAIL, and the last line says if the calls took longer")
+    p.add_argument("--cold", action="store_true",
+                   help="start every solver from Algorithm 1's start; by default the conic alternation starts from "
+                        "the best earlier solver's final point (cold, it needs about 65 s on the default problem)")
     p.set_defaults(func=_cmd_verify)

@@ -8,12 +8,22 @@ F decreases monotonically up to the conic solver's tolerance.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
+from ..errors import SolverError
 from ..tral.conic import u_step_problem, v_step_problem
 from ..tral.problem import TRALProblem
-from .base import Solver
-from .conic_solve import CONIC_SOLVERS, DEFAULT_OPTIONS, check_solver_name, conic_not_applicable, solve_conic
+from .base import Solver, StepInterrupted
+from .conic_solve import (
+    CONIC_SOLVERS,
+    DEFAULT_OPTIONS,
+    check_solver_name,
+    conic_not_applicable,
+    solve_conic,
+    time_limit_options,
+)
 from .result import SolverResult
 
 
@@ -64,12 +74,25 @@ class Alternating(Solver):
     def setup(self, problem: TRALProblem) -> None:
         self._v_step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
         self._u_step = u_step_problem(problem.data, problem.modality_sizes, problem.lam2)
+        self._deadline = None if self.time_limit is None else time.perf_counter() + self.time_limit
+
+    def _solve(self, step, V: np.ndarray, U: np.ndarray) -> np.ndarray:
+        # One conic solve can take longer than the whole time limit (d·c = 2810 on the simulated
+        # data: about a minute), so the solver's own time limit is set to what is left of ours; a
+        # step it stops ends the run at the last complete iterate (V, U).
+        left = None if self._deadline is None else max(self._deadline - time.perf_counter(), 1e-3)
+        try:
+            return solve_conic(step, self.conic, **{**time_limit_options(self.conic, left), **self.solver_options})
+        except SolverError as exc:
+            if exc.status == "time_limit":
+                raise StepInterrupted("time_limit", V, U) from exc
+            raise
 
     def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
         self._v_step.parameter.value = U
-        V_new = solve_conic(self._v_step, self.conic, **self.solver_options)
+        V_new = self._solve(self._v_step, V, U)
         self._u_step.parameter.value = V_new
-        return V_new, solve_conic(self._u_step, self.conic, **self.solver_options)
+        return V_new, self._solve(self._u_step, V, U)
 
 
 def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray | None = None,

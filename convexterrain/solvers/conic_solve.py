@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import cvxpy as cp
 import numpy as np
 
@@ -20,6 +22,19 @@ DEFAULT_OPTIONS: dict[str, dict] = {
     "scs": {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 100_000},
     "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 100_000, "polishing": True},
 }
+
+
+#: Each solver's own wall-time limit in seconds, by its option name as cvxpy passes it on (Clarabel's
+#: ``DefaultSettings.time_limit``, SCS's ``time_limit_secs``, OSQP's ``time_limit``): checked by the
+#: solver between its iterations, so one solve overruns it by at most one iteration.
+TIME_LIMIT_OPTION = {"clarabel": "time_limit", "scs": "time_limit_secs", "osqp": "time_limit"}
+
+
+def time_limit_options(solver: str, seconds: float | None) -> dict:
+    """The keyword options that limit ``solver``'s wall time to ``seconds`` (none for ``None``)."""
+    if seconds is None:
+        return {}
+    return {TIME_LIMIT_OPTION[check_solver_name(solver, tuple(CONIC_SOLVERS))]: float(seconds)}
 
 
 #: Conic solvers that accept only quadratic programs (no second-order cones).
@@ -54,17 +69,25 @@ def solve_conic(step: ConicStep, solver: str = "clarabel", **options: object) ->
     ValueError
         Unknown solver, or OSQP asked to solve a problem that is not a QP.
     SolverError
-        Any status other than ``optimal`` (``optimal_inaccurate`` included), naming it.
+        Any status other than ``optimal`` (``optimal_inaccurate`` included), naming it; status
+        ``"time_limit"`` when the solver stopped at its time-limit option (:func:`time_limit_options`).
     """
     name = check_solver_name(solver, tuple(CONIC_SOLVERS))
     if name == "osqp" and not step.problem.is_qp():
         raise ValueError("OSQP solves quadratic programs only; with lam > 0 this step is a second-order-cone program")
     opts = {**DEFAULT_OPTIONS[name], **options}
+    limit = opts.get(TIME_LIMIT_OPTION[name])
+    t0 = time.perf_counter()
     try:
         step.problem.solve(solver=CONIC_SOLVERS[name], **opts)
     except cp.error.SolverError as exc:
         raise SolverError(f"{name} failed: {exc}", solver=name, status="solver_error") from exc
     status = step.problem.status
+    # A solver stopped by its own time limit reports user_limit (Clarabel) or optimal_inaccurate (SCS,
+    # OSQP); the wall time tells that apart from a loss of accuracy.
+    if status in (cp.USER_LIMIT, cp.OPTIMAL_INACCURATE) and limit is not None and time.perf_counter() - t0 >= limit:
+        raise SolverError(f"{name} stopped by its time limit of {limit:g} s (status {status!r})", solver=name,
+                          status="time_limit")
     if status != cp.OPTIMAL:
         # Every TRAL step is feasible and bounded, so 'infeasible' or 'unbounded' means the
         # solver lost accuracy; 'optimal_inaccurate' is not accepted either (docs/reliability.md).

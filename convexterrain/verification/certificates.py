@@ -47,7 +47,8 @@ from .._validation import as_float_matrix
 from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.objective import objective_terms
-from ..tral.stats import LeastSquaresData
+from ..tral.stats import LeastSquaresData, check_arrays
+from .accurate import residual
 from .dual import u_step_dual, v_step_dual
 from .inputs import as_block, least_squares_data, sizes_and_lambdas
 from .quadratic import EPS, SAFETY, Spectral, SplitBound, pow2, split_bound
@@ -186,9 +187,14 @@ class VStepCertifier:
     ----------
     data : LeastSquaresData (raw or compressed; compressed is much cheaper).
     modality_sizes, lam1, lam2 : as in Eq. (4).
+    measured : measure the backward error of the SVD on the design itself
+        (:meth:`~.quadratic.Spectral.measure`) instead of modelling it. On raw data the design
+        is X and nothing about the factorisation is modelled any more; on compressed data the
+        thin QR's backward error is still the model (:func:`_qr_error`).
     """
 
-    def __init__(self, data: LeastSquaresData, modality_sizes: Sequence[int], lam1: float, lam2: float):
+    def __init__(self, data: LeastSquaresData, modality_sizes: Sequence[int], lam1: float, lam2: float,
+                 measured: bool = False):
         self.data = data
         self.sizes = tuple(int(s) for s in modality_sizes)
         self.lam1, self.lam2 = float(lam1), float(lam2)
@@ -196,8 +202,9 @@ class VStepCertifier:
         self.nd = _scaled(data, self.alpha, self.beta)  # the step in normalised units
         self.l1n, self.l2n = self.lam1 / (self.alpha * self.beta), self.lam2 / (self.alpha * self.beta)
         self._absA = np.abs(self.nd.A)
-        raw = Spectral.of(self.nd.A)
-        self.spec = Spectral(raw.P, raw.s, raw.Qt, raw.p, raw.err + _qr_error(data, raw.smax))
+        raw = (Spectral.measure if measured else Spectral.of)(self.nd.A)
+        self.spec = Spectral(raw.P, raw.s, raw.Qt, raw.p, raw.err + _qr_error(data, raw.smax), raw.basis_err,
+                             raw.measured)
         # A natural size of V, ‖XᵀZ‖/‖X‖² (≤ the least-squares V's norm), in the caller's units:
         # zero-block thresholds are relative to it too, so a V that is tiny everywhere (large λ,
         # first-order solver) is not mistaken for one with all blocks "non-zero".
@@ -214,7 +221,17 @@ class VStepCertifier:
         return self._neg_gradient_n(self._to_n(V), U) * (self.alpha * self.beta)
 
     def _neg_gradient_n(self, Vn: np.ndarray, U: np.ndarray) -> np.ndarray:
-        return -2.0 * (self.nd.A.T @ self._residual_n(Vn, U))
+        R_M = self._residual_n(Vn, U)
+        if self.spec.measured:
+            # Aᵀ R_M from error-free products: rounded once, not over the n terms of each entry. The
+            # exactly flat directions q of X (Xq = 0 up to the data's own rounding) then see the
+            # gradient's true, tiny, component instead of n·u·|X|ᵀ|R_M| of summation noise, and the
+            # dual candidates built from it put no weight there (the κ term). Only the candidates'
+            # quality depends on this: every candidate is feasible, and the bound is computed from
+            # the residual's coordinates, not from this gradient.
+            AtR, _ = residual(np.zeros((Vn.shape[0], R_M.shape[1])), -self.nd.A.T, R_M)
+            return -2.0 * AtR
+        return -2.0 * (self.nd.A.T @ R_M)
 
     def _residual_n(self, Vn: np.ndarray, U: np.ndarray) -> np.ndarray:
         AV = self.nd.A @ Vn
@@ -229,13 +246,18 @@ class VStepCertifier:
         if not (np.any(A_T) or np.any(G_T)):
             return 0.0, ""
         rn = RNorm(sizes)
-        a = float(rn.block_norms(A_T).max(initial=0.0)) * (1 + 4 * EPS)
-        b = float(max((np.linalg.norm(G_T[g]) for g in modality_slices(sizes)), default=0.0)) * (1 + 4 * EPS)
+        # The projections use the computed Qt; the exact projector differs by at most 2 e + e² (e = basis_err).
+        w = 2.0 * spec.basis_err + spec.basis_err**2
+        a = (float(rn.block_norms(A_T).max(initial=0.0)) + w * float(np.linalg.norm(dual.A_part[:, sl]))) * (
+            1 + 4 * EPS)
+        b = (float(max((np.linalg.norm(G_T[g]) for g in modality_slices(sizes)), default=0.0))
+             + (w * float(np.linalg.norm(dual.Gamma)) if np.any(G_T) else 0.0)) * (1 + 4 * EPS)
         opts = [rho * max(_ratio(a, self.l1n), _ratio(b, self.l2n))]
         if cols is None and b > 0 and self.l1n > 0:
             # Or charge all of S_T to the R-norm ball.
             S_T = dual.S - spec.range_part(dual.S, j)
-            opts.append(rho * _ratio(float(rn.block_norms(S_T).max(initial=0.0)) * (1 + 4 * EPS), self.l1n))
+            opts.append(rho * _ratio((float(rn.block_norms(S_T).max(initial=0.0)) + w * float(np.linalg.norm(dual.S)))
+                                     * (1 + 4 * EPS), self.l1n))
         kappa = min(opts)
         if np.isfinite(kappa):
             return kappa, ""
@@ -256,6 +278,32 @@ class VStepCertifier:
         return (f"a direction of the design mostly in modality {j_mod} ({where}) has no certified curvature, "
                 f"and the dual candidate's weight on it is not paid for by a penalty (lam1 = {self.lam1:g}, "
                 f"lam2 = {self.lam2:g})")
+
+    def _rho_in_range(self, Vn: np.ndarray, U: np.ndarray, R_M: np.ndarray, W: np.ndarray, m: np.ndarray,
+                      pen: float, rho: float) -> float:
+        """A smaller ρ_h for raw data, from the part of the residual in the range of the design.
+
+        On X itself R_M includes what no V can fit, so ‖R_M M^{-1/2}‖² is about F, not about the
+        decrease q(V) − min q. For V' = V + Δ with X = X̃ + E (X̃ = P̂ diag(s) Q̂t, ‖E‖₂ ≤ err) and
+        r = R_M M^{-1/2}: q(V) − q(V') = −2⟨r, XΔM^{1/2}⟩ − ‖XΔM^{1/2}‖² ≤ (‖P̂ᵀr‖ + ‖b‖)² + 2‖r‖‖b‖,
+        b = EΔM^{1/2}, ‖b‖ ≤ err √m_max ‖Δ‖, and ‖Δ‖ ≤ ρ/λ1 + ‖V‖ on the sublevel set. So every
+        valid ρ gives a valid ρ' = h(V) + that bound: iterated from the first one.
+        """
+        if self.l1n <= 0:
+            return rho
+        spec = self.spec
+        Rt = (spec.P.T @ R_M @ W) / np.sqrt(m)[None, :]
+        n_r = float(np.sqrt(np.sum((R_M @ W) ** 2 / m[None, :])))
+        # ‖P̂ᵀr‖ ≤ ‖Pᵀr‖ + basis_err ‖r‖, plus the rounding of Pᵀr, of R_M itself and of the scaling by W, m.
+        g = _gamma(spec.P.shape[0], *Vn.shape, U.shape[1])
+        p_r = float(np.linalg.norm(Rt)) * (1 + g) + (spec.basis_err + g) * n_r + self._residual_error(Vn, U, R_M)
+        n_r += self._residual_error(Vn, U, R_M)
+        e = spec.err * float(np.sqrt(m.max())) * (1 + g)
+        nV = float(np.linalg.norm(Vn))
+        for _ in range(5):
+            b = e * (rho / self.l1n + nV)
+            rho = min(rho, (pen + (p_r + b) ** 2 + 2.0 * n_r * b) * (1 + g))
+        return rho
 
     def _residual_error(self, Vn: np.ndarray, U: np.ndarray, R_M: np.ndarray, sl: slice = slice(None)) -> float:
         """Rounding bound of the computed R_M (columns ``sl``), component-wise so that column
@@ -279,10 +327,14 @@ class VStepCertifier:
         nV = float(np.linalg.norm(Vn[:, sl]))
         g = _gamma(*Vn.shape, U.shape[1], spec.P.shape[0])
         amp = 1.0 + nU * nU
-        dR = self._residual_error(Vn, U, R_M, sl)
-        dG = 2.0 * spec.err * float(np.linalg.norm(R_M[:, sl]))
-        dS = g * (float(np.linalg.norm(np.abs(dual.Gamma) @ np.abs(U).T[:, sl])) + float(np.linalg.norm(S)))
-        d_pen = g * (pen + float(np.sum(np.abs(S * Vn[:, sl]))))
+        be = spec.basis_err  # the computed P, Qt are within be of exactly orthonormal ones: coordinates move
+        nR = float(np.linalg.norm(R_M[:, sl]))
+        dR = self._residual_error(Vn, U, R_M, sl) + be * nR
+        dG = 2.0 * spec.err * nR
+        dS = g * (float(np.linalg.norm(np.abs(dual.Gamma) @ np.abs(U).T[:, sl])) + float(np.linalg.norm(S))) + (
+            be * float(np.linalg.norm(S)))
+        d_pen = g * (pen + float(np.sum(np.abs(S * Vn[:, sl])))) + (2 * be + be * be) * float(
+            np.linalg.norm(S)) * nV
         radius = (rho / self.l1n if self.l1n > 0 else float("inf")) + nV
         return split_bound(spec, m, Rt, St, Vt, pen, lambda j: self._kappa(dual, j, rho, cols), dR, dG, dS, d_pen,
                            radius, q_val, spec.err, amp)
@@ -311,6 +363,8 @@ class VStepCertifier:
         dec = (float(np.sqrt(np.sum((R_M @ W) ** 2 / m[None, :]))) + self._residual_error(Vn, U, R_M)) ** 2
         rho = (pen + min(q_val, dec)) * (1 + _gamma(*Vn.shape, U.shape[1]))
         per_column = step == "representation"
+        if self.data.form == "raw" and not per_column:
+            rho = self._rho_in_range(Vn, U, R_M, W, m, pen, rho)
         scale = max(float(RNorm(sizes).block_norms(Vn).max(initial=0.0)),
                     float(ANorm(sizes).block_norms(Vn, U).max(initial=0.0)), self.v_scale * self.beta / self.alpha)
         cands = [(f"{variant}@{t:g}", dict(variant=variant, threshold=t * scale))
@@ -487,9 +541,16 @@ class UStepCertifier:
                        not self.spec.full_rank, best_name, _rescale_terms(best, a2), best.reason)
 
 
+def _data(X: object, Y: object | None, Z: object | None, measured: bool) -> LeastSquaresData:
+    """Compressed data (the modelled backward error), or X itself when it is to be measured on X."""
+    if measured:
+        return LeastSquaresData.raw(*check_arrays(X, Y, Z, z_labels=True), validated=True)
+    return least_squares_data(X, Y, Z)
+
+
 def certify_v_step(
     V: object, U: object, X: object, Y: object, Z: object, modality_sizes: Sequence[int],
-    lam1: float, lam2: float, *, rtol: float = DEFAULT_RTOL, atol: float = 0.0,
+    lam1: float, lam2: float, *, rtol: float = DEFAULT_RTOL, atol: float = 0.0, measured: bool = False,
 ) -> CertificateReport:
     """Certify V for the V-step min_V F(V, U) of Eq. (4) (U fixed).
 
@@ -498,17 +559,20 @@ def certify_v_step(
     V : (d, c); U : (c, r); X : (n, d); Y : (n, r) or (n,); Z : (n, c) one-hot or (n,) labels.
     modality_sizes, lam1, lam2 : as in Eq. (4).
     rtol, atol : ``ok`` iff ``bound <= rtol · |F(V, U)| + atol`` (``atol`` is an explicit absolute floor).
+    measured : certify on X itself with the SVD's backward error measured (docs/mathematics.md §7,
+        "Measured backward error"): tighter on rank-deficient X, about 10 products of the size of X
+        more work; default the thin-QR compression with the modelled backward error.
 
     Returns
     -------
     CertificateReport
         ``objective`` is F(V, U) of Eq. (4) itself; ``bound`` ≥ F(V, U) − min_V' F(V', U).
     """
-    data = least_squares_data(X, Y, Z)
+    data = _data(X, Y, Z, measured)
     sizes, l1, l2 = sizes_and_lambdas(modality_sizes, data.d, lam1, lam2)
     Vm = as_block(V, "V", (data.d, data.c))
     Um = as_block(U, "U", (data.c, data.r))
-    return VStepCertifier(data, sizes, l1, l2).certify(Vm, Um, rtol, atol=atol)
+    return VStepCertifier(data, sizes, l1, l2, measured=measured).certify(Vm, Um, rtol, atol=atol)
 
 
 def certify_u_step(
@@ -530,15 +594,16 @@ def certify_u_step(
 
 def certify_representation(
     V: object, X: object, Z: object, modality_sizes: Sequence[int], lam1: float, *, rtol: float = DEFAULT_RTOL,
-    atol: float = 0.0,
+    atol: float = 0.0, measured: bool = False,
 ) -> CertificateReport:
     """Certify V for Eq. (3), min_V ‖XV − Z‖² + λ1 ‖V‖_R (Eq. 1 when λ1 = 0).
 
     Eq. (3) is c independent group lassos (one per column, modalities as groups); the
     Fenchel gap separates the same way and ``per_column`` lists each column's bound.
+    ``measured`` as in :func:`certify_v_step`.
     """
-    data = least_squares_data(X, None, Z)  # Y = 0 and U = 0: the V-step objective is Eq. (3)
+    data = _data(X, None, Z, measured)  # Y = 0 and U = 0: the V-step objective is Eq. (3)
     sizes, l1, _ = sizes_and_lambdas(modality_sizes, data.d, lam1, 0.0)
     Vm = as_block(V, "V", (data.d, data.c))
-    return VStepCertifier(data, sizes, l1, 0.0).certify(Vm, np.zeros((data.c, 1)), rtol, step="representation",
-                                                       atol=atol)
+    return VStepCertifier(data, sizes, l1, 0.0, measured=measured).certify(Vm, np.zeros((data.c, 1)), rtol,
+                                                                           step="representation", atol=atol)

@@ -26,18 +26,23 @@ import numpy as np
 
 from ..errors import SolverError
 from ..solvers import Solver, make_solver
-from ..solvers.conic_solve import conic_not_applicable, solve_conic
+from ..solvers.conic_solve import conic_not_applicable, solve_conic, time_limit_options
+from ..solvers.mm import mm_v_update
+from ..solvers.screening import v_step_is_zero
 from ..solvers.steps import mm_v_step
 from ..tral.conic import v_step_problem
 from ..tral.problem import TRALProblem
+from .budget import SolverBudget
 from .certificates import DEFAULT_RTOL, VStepCertifier
 from .partial import certify_partial_problem
 from .reports import Report, fmt
 
 
-def run_solver(problem: TRALProblem, spec: str | Solver, **options: object) -> tuple[str, object]:
-    """Run one solver (a shorthand or a :class:`~convexterrain.solvers.base.Solver`);
-    return (status, SolverResult or message). Never raises for solver trouble.
+def run_solver(problem: TRALProblem, spec: str | Solver, start: tuple = (None, None),
+               **options: object) -> tuple[str, object]:
+    """Run one solver (a shorthand or a :class:`~convexterrain.solvers.base.Solver`) from
+    ``start = (V0, U0)`` (default Algorithm 1's start); return (status, SolverResult or message).
+    Never raises for solver trouble.
 
     Whether the solver applies to ``problem`` is the solver's own capability (``applies_to``).
     """
@@ -46,7 +51,7 @@ def run_solver(problem: TRALProblem, spec: str | Solver, **options: object) -> t
     if reason is not None:
         return "not applicable", reason
     try:
-        return "ok", solver.solve(problem)
+        return "ok", solver.solve(problem, *start)
     except NotImplementedError as exc:
         return "not available", str(exc)
     except SolverError as exc:
@@ -72,36 +77,73 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
+def mm_v_step_from(problem: TRALProblem, U: np.ndarray, V0: np.ndarray, *, tol: float = 1e-13, eps: float = 1e-10,
+                   time_limit: float | None = None, max_iter: int = 20_000) -> tuple[np.ndarray, str]:
+    """The MM V-update iterated from ``V0`` to a relative change of F ≤ ``tol``, or until ``time_limit``.
+
+    Returns the last iterate and how it stopped. Unlike :func:`~convexterrain.solvers.steps.mm_v_step`
+    it keeps the point a time limit stops it at: every point's certificate is a valid lower bound
+    on the V-step's minimum, however far the point is from optimal.
+    """
+    if v_step_is_zero(problem, U):
+        return np.zeros((problem.shape[0], U.shape[0])), "exact zero (screening)"
+    V, f = V0, problem.objective(V0, U)
+    t0 = time.perf_counter()
+    for k in range(1, max_iter + 1):
+        V_new = mm_v_update(problem, V, U, eps)
+        f_new = problem.objective(V_new, U)
+        done = abs(f - f_new) <= tol * max(1.0, abs(f))
+        V, f = V_new, f_new
+        if done:
+            return V, f"converged after {k} updates"
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            return V, f"time limit after {k} updates"
+    return V, f"max_iter after {max_iter} updates"
+
+
 def crosscheck_v_step(problem: TRALProblem, U: np.ndarray, step_solvers: Sequence[str] = ("clarabel", "scs", "mm"),
                       rtol: float = DEFAULT_RTOL, certifier: VStepCertifier | None = None,
-                      mm_time_limit: float | None = None) -> list[dict]:
+                      budget: SolverBudget | None = None, reserve: int = 0, V0: np.ndarray | None = None
+                      ) -> list[dict]:
     """Solve the V-step at U with each solver; value, time and certificate of each.
 
-    ``mm_time_limit`` caps the iterated MM V-update (one dense d·c system per iteration);
-    a run stopped by it is reported with status "time limit" and is not a disagreement.
+    With a ``budget``, each solve is limited to an equal share of what is left of it (``reserve``
+    more shares are kept for calls after these): the iterated MM V-update checks it after each
+    update, the conic solvers through their own time-limit options. A run stopped by it is
+    reported with status "time limit" and is not a disagreement. With ``V0`` (the V of the run
+    that gave U), ``mm`` iterates from it (:func:`mm_v_step_from`) instead of from least squares,
+    and keeps where its share stops it; the conic solvers always start from scratch.
     """
     cert = certifier or VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
     out = []
-    for name in step_solvers:
+    for k, name in enumerate(step_solvers):
         reason = None if name == "mm" else conic_not_applicable(name, problem.lam1, problem.lam2)
         if reason is not None:
             out.append({"solver": name, "status": "not applicable", "message": reason})
             continue
+        share = None if budget is None else budget.share(len(step_solvers) - k + reserve)
         t0 = time.perf_counter()
+        stopped = ""
         try:
-            if name == "mm":
-                V = mm_v_step(problem, U, time_limit=mm_time_limit)
+            if name == "mm" and V0 is not None:
+                V, stopped = mm_v_step_from(problem, U, V0, time_limit=share)
+            elif name == "mm":
+                V = mm_v_step(problem, U, time_limit=share)
             else:
                 step = v_step_problem(problem.data, problem.modality_sizes, problem.lam1, problem.lam2, U)
-                V = solve_conic(step, name)
+                V = solve_conic(step, name, **time_limit_options(name, share))
         except SolverError as exc:
             status = "time limit" if exc.status == "time_limit" else "solver error"
             out.append({"solver": name, "status": status, "message": str(exc), "seconds": time.perf_counter() - t0})
             continue
+        finally:
+            if budget is not None:
+                budget.charge(f"V-step {name}", share, time.perf_counter() - t0)
+        seconds = time.perf_counter() - t0
         rep = cert.certify(V, U, rtol)
         out.append({"solver": name, "status": "ok", "objective": rep.objective, "bound": rep.bound,
-                    "relative_bound": rep.relative_bound, "certified": rep.ok, "seconds": time.perf_counter() - t0,
-                    "terms": rep.terms, "V": V})
+                    "relative_bound": rep.relative_bound, "certified": rep.ok, "seconds": seconds,
+                    "terms": rep.terms, "V": V, **({"stopped": stopped} if stopped else {})})
     return out
 
 

@@ -60,7 +60,12 @@ class Spectral:
     ----------
     P : (k, l) left singular vectors; s : (l,) singular values, descending; Qt : (l, p).
     p : number of columns of D (``p − l`` directions are structurally null).
-    err : bound on ‖D − P diag(s) Qt‖₂ plus any error of D itself (``extra_err``).
+    err : bound on ‖D − P̂ diag(s) Q̂t‖₂ for exactly orthonormal P̂, Q̂t, plus any error of D
+        itself (``extra_err``).
+    basis_err : bound on ‖P − P̂‖₂ and ‖Qt − Q̂t‖₂, the computed factors' distance from those
+        exact ones (it moves the coordinates PᵀR, QtS the certificates compute).
+    measured : whether ``err`` and ``basis_err`` were measured (:meth:`measure`) or are the
+        backward-error model (:meth:`of`).
 
     Notes
     -----
@@ -73,12 +78,40 @@ class Spectral:
     Qt: np.ndarray
     p: int
     err: float
+    basis_err: float = 0.0
+    measured: bool = False
 
     @classmethod
     def of(cls, D: np.ndarray, extra_err: float = 0.0) -> Spectral:
+        """The SVD with the backward-error model: ``err = SAFETY · max(rows, columns) · u · s_max``."""
         P, s, Qt = np.linalg.svd(D, full_matrices=False)
         smax = float(s[0]) if s.size else 0.0
-        return cls(P, s, Qt, D.shape[1], SAFETY * max(D.shape) * EPS * smax + float(extra_err))
+        model = SAFETY * max(D.shape) * EPS
+        return cls(P, s, Qt, D.shape[1], model * smax + float(extra_err), model)
+
+    @classmethod
+    def measure(cls, D: np.ndarray, extra_err: float = 0.0) -> Spectral:
+        """The SVD with its backward error measured on D itself (docs/mathematics.md §7, "Measured").
+
+        With ω_P ≥ ‖PᵀP − I‖₂ and ω_Q ≥ ‖Qt Qtᵀ − I‖₂, the polar factors P = P̂H, Qt = KQ̂t have
+        ‖H − I‖₂ ≤ ω_P and ‖K − I‖₂ ≤ ω_Q, so D is within ‖D − P diag(s) Qt‖₂ + s_max (ω_P + ω_Q + ω_P ω_Q)
+        of P̂ diag(s) Q̂t; every norm is an upper bound computed from error-free products
+        (:mod:`.accurate`), the spectral norms through the Frobenius norm.
+        """
+        from .accurate import U, frobenius_upper, orthonormality_defect, residual
+
+        P, s, Qt = np.linalg.svd(D, full_matrices=False)
+        smax = float(s[0]) if s.size else 0.0
+        if not s.size:
+            return cls(P, s, Qt, D.shape[1], float(extra_err), 0.0, True)
+        M = s[:, None] * Qt  # fl(diag(s) Qt): |M − diag(s) Qt| ≤ u |M| entrywise
+        R, bound = residual(D, P, M)
+        w_p, w_q = orthonormality_defect(P), orthonormality_defect(Qt, rows=True)
+        if max(w_p, w_q) >= 0.5:
+            raise ValueError("the computed singular vectors are far from orthonormal; the SVD failed")
+        e_D = frobenius_upper(R, bound) + np.sqrt(1.0 + w_p) * 2.0 * U * float(np.linalg.norm(M))
+        err = (e_D + smax * (w_p + w_q + w_p * w_q)) * (1.0 + 8.0 * EPS) + float(extra_err)
+        return cls(P, s, Qt, D.shape[1], err, max(w_p, w_q), True)
 
     @property
     def smax(self) -> float:

@@ -16,11 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..solvers.conic_solve import conic_not_applicable
+from ..errors import SolverError
+from ..solvers import make_solver
+from ..solvers.conic_solve import conic_not_applicable, time_limit_options
 from ..solvers.steps import representation_on
 from ..tral.existence import existence_certificate
 from ..tral.problem import TRALProblem
-from ..tral.stats import check_arrays
+from ..tral.stats import QR_MEMORY_BUDGET, LeastSquaresData, check_arrays
+from .budget import SolverBudget
 from .certificates import DEFAULT_RTOL, VStepCertifier
 from .convexity import DENSE_LIMIT, convexity_probe_on
 from .crosscheck import crosscheck_v_step, run_solver, step_verdict
@@ -48,6 +51,7 @@ class SuiteReport:
     rows: list[SuiteRow] = field(default_factory=list)
     params: dict = field(default_factory=dict)
     runtime: float = 0.0
+    budget: SolverBudget | None = None
 
     @property
     def ok(self) -> bool:
@@ -69,6 +73,8 @@ class SuiteReport:
         lines += [f"{r.check:<{w1}}  {r.verdict:<{w2}}  {r.figures}" for r in self.rows]
         lines.append(f"overall: {self.verdict} ({sum(r.role == 'check' for r in self.rows)} checks, "
                      f"{sum(r.role == 'finding' for r in self.rows)} findings, {self.runtime:.1f} s)")
+        if self.budget is not None:
+            lines.append(self.budget.summary())
         if self.verdict == "INCOMPLETE":
             lines.append("no check failed; not completed to the tolerance: "
                          + ", ".join(r.check for r in self.rows if r.role == "check" and r.verdict == "INCOMPLETE")
@@ -78,9 +84,29 @@ class SuiteReport:
     def to_dict(self) -> dict:
         return jsonable({
             "ok": self.ok, "verdict": self.verdict, "params": self.params, "runtime_seconds": self.runtime,
+            "budget": self.budget.to_dict() if self.budget is not None else None,
             "checks": [{"check": r.check, "role": r.role, "verdict": r.verdict, "figures": r.figures,
                         "report": r.report.to_dict() if r.report is not None else None} for r in self.rows],
         })
+
+
+#: Arrays of the size of X that the measured V-step certificate holds at once (the SVD of X, its
+#: error-free slices and the residual, :meth:`~.quadratic.Spectral.measure`).
+_MEASURED_COPIES = 12
+
+
+def v_step_certifier(problem: TRALProblem, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> VStepCertifier:
+    """The suite's V-step certifier: on X itself with the backward error measured when that fits
+    in the thin QR's memory budget, else on the compressed data with the modelled one.
+
+    On rank-deficient features the modelled backward error (8·max(n, d)·u·‖X‖₂ for the QR and
+    the SVD) divided by the weakest curved direction was the largest term of the V-step bound
+    (docs/mathematics.md §7); measured on X it is 70 times smaller on the simulated dataset.
+    """
+    if _MEASURED_COPIES * X.size * 8 <= QR_MEMORY_BUDGET:
+        raw = LeastSquaresData.raw(X, Y, Z, validated=True)
+        return VStepCertifier(raw, problem.modality_sizes, problem.lam1, problem.lam2, measured=True)
+    return VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
 
 
 class _Progress:
@@ -107,6 +133,7 @@ def run_suite(
     max_iter: int = 2000,
     time_budget: float = 22.0,
     step_solvers: Sequence[str] | None = None,
+    warm_start: Sequence[str] = ("alternating",),
     progress: bool = True,
 ) -> SuiteReport:
     """Run the verification suite on one TRAL problem.
@@ -119,10 +146,19 @@ def run_suite(
     names : modality names for the KKT table.
     rtol : tolerance of every certificate (bound ≤ rtol · max(1, |F|)).
     tol, max_iter : stopping rule passed to every solver.
-    time_budget : seconds shared by the solvers (each gets an equal share of what the earlier
-        ones left as its ``time_limit``); a solver stopped by it is reported INCOMPLETE, not FAIL.
+    time_budget : seconds shared by every solver call (:class:`~.budget.SolverBudget`); a solver
+        stopped by it is reported INCOMPLETE, not FAIL, and the table's last line says whether
+        (and where) the calls took longer than the budget.
     step_solvers : solvers of the V-step cross-check (default clarabel and mm, plus SCS when
         d·c ≤ 1000 and OSQP when λ1 = λ2 = 0).
+    warm_start : solver classes (by registry name) that start from the final point of the
+        earlier solver with the lowest F instead of Algorithm 1's start. By default the conic
+        alternation: each of its iterations is two interior-point solves (0.3 s on the default
+        problem, a minute at d·c = 2810), and from Algorithm 1's start it needs about 100 of them,
+        more than the whole default budget. Its certificate is unchanged (it certifies the point
+        it is given, however it was reached); what a warm start gives up is the independence of
+        its F from the earlier solver's, so warm-started solvers are left out of
+        ``agreement[full problem]`` and labelled in the table. ``()``: every solver starts cold.
     progress : print progress lines to stderr.
 
     Returns
@@ -137,16 +173,25 @@ def run_suite(
     d, c, r = problem.shape
     params = {"n": int(Xm.shape[0]), "d": d, "c": c, "r": r, "modality_sizes": list(problem.modality_sizes),
               "lam1": float(lam1), "lam2": float(lam2), "solvers": list(solvers), "rtol": rtol, "tol": tol,
-              "max_iter": max_iter, "time_budget": time_budget}
+              "max_iter": max_iter, "time_budget": time_budget, "warm_start": list(warm_start)}
     rows: list[SuiteRow] = []
-    cert = VStepCertifier(problem.data, problem.modality_sizes, problem.lam1, problem.lam2)
+    cert = v_step_certifier(problem, Xm, Ym, Zm)
+    params["v_step_backward_error"] = "measured on X" if cert.data.form == "raw" else "model (thin QR and SVD)"
     results = {}
-    t_solvers = time.perf_counter()
+    budget = SolverBudget(time_budget)
+    warm_from: dict[str, str] = {}  # solver -> the solver whose final point it started from
     for k, spec in enumerate(solvers):
-        # What the earlier solvers left of the budget is shared by the remaining ones.
-        per_solver = max(1.0, (time_budget - (time.perf_counter() - t_solvers)) / (len(solvers) - k))
-        say(f"solving with {spec} (time limit {per_solver:.0f} s)")
-        status, res = run_solver(problem, spec, tol=tol, max_iter=max_iter, time_limit=per_solver)
+        # One share is held back for the convex-step solves after the loop.
+        per_solver = budget.share(len(solvers) - k + 1)
+        start, note = (None, None), ""
+        if results and make_solver(spec).name in warm_start:
+            src = min(results, key=lambda key: results[key].objective)
+            start, note = (results[src].V, results[src].U), f" (warm-started from {src}'s final point)"
+            warm_from[spec] = src
+        say(f"solving with {spec}{note} (time limit {per_solver:.0f} s)")
+        t0 = time.perf_counter()
+        status, res = run_solver(problem, spec, tol=tol, max_iter=max_iter, time_limit=per_solver, start=start)
+        budget.charge(spec, per_solver, time.perf_counter() - t0)
         if status != "ok":
             rows.append(SuiteRow(f"solver[{spec}]", "finding", "N/A", f"{status}: {str(res)[:80]}"))
             continue
@@ -168,7 +213,7 @@ def run_suite(
         rv, ru = part.v_step, part.u_step
         figs = (f"F = {fmt(part.objective)}; V|U bound {fmt(rv.bound)} (rel {fmt(rv.relative_bound)}), "
                 f"U|V bound {fmt(ru.bound)} (rel {fmt(ru.relative_bound)}); {res.status} after "
-                f"{res.n_iter} it, {res.wall_time:.2f} s")
+                f"{res.n_iter} it, {res.wall_time:.2f} s{note}")
         if not claims:
             verdict = "PASS" if part.ok else "FINDING"
             role = "finding"
@@ -180,8 +225,11 @@ def run_suite(
     if results:
         best = min(results, key=lambda k: results[k].objective)
         bres = results[best]
-        spread = ", ".join(f"{k} {fmt(v.objective - bres.objective)}" for k, v in results.items())
-        same = all(v.objective - bres.objective <= rtol * max(1.0, abs(bres.objective)) for v in results.values())
+        # Agreement is a question about independent runs: a warm-started solver is listed, not counted.
+        label = {k: f"{k} (from {warm_from[k]})" if k in warm_from else k for k in results}
+        spread = ", ".join(f"{label[k]} {fmt(v.objective - bres.objective)}" for k, v in results.items())
+        cold = [v.objective for k, v in results.items() if k not in warm_from]
+        same = all(f - min(cold) <= rtol * max(1.0, abs(min(cold))) for f in cold)
         rows.append(SuiteRow("agreement[full problem]", "finding", "PASS" if same else "FINDING",
                              f"best F = {fmt(bres.objective)} ({best}); F - best: {spread}", None))
         ex = existence_certificate(problem, bres.objective)
@@ -203,10 +251,11 @@ def run_suite(
             step_solvers = ["clarabel", "mm"] + (["scs"] if d * c <= 1000 else []) + (
                 ["osqp"] if conic_not_applicable("osqp", problem.lam1, problem.lam2) is None else [])
         say(f"V-step cross-check at the U of {best}: {', '.join(step_solvers)}")
-        steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, mm_time_limit=max(2.0, time_budget / 4))
+        steps = crosscheck_v_step(problem, bres.U, step_solvers, rtol, cert, budget=budget, reserve=1, V0=bres.V)
         step_v, step_why, _ = step_verdict(steps, rtol)
         step_figs = "; ".join(
-            f"{s['solver']} {s['objective']:.10g} (bound {fmt(s['bound'])}, {s['seconds']:.2f} s)"
+            f"{s['solver']} {s['objective']:.10g} (bound {fmt(s['bound'])}, {s['seconds']:.2f} s"
+            + (f", from {best}'s V, {s['stopped']}" if "stopped" in s else "") + ")"
             if s["status"] == "ok" else f"{s['solver']} {s['status']}"
             for s in steps
         ) + (f" -- {step_why}" if step_why else "")
@@ -217,12 +266,21 @@ def run_suite(
     try:
         # Eq. (3) is the V-step with Y = 0 and U = 0: the same factorisation without the controls.
         eq3 = TRALProblem(problem.data.without_controls(), problem.modality_sizes, problem.lam1, 0.0)
-        Vr = representation_on(eq3, "clarabel")
+        share = budget.share(1)
+        t0 = time.perf_counter()
+        try:
+            Vr = representation_on(eq3, "clarabel", **time_limit_options("clarabel", share))
+        finally:
+            budget.charge("Eq. (3) clarabel", share, time.perf_counter() - t0)
         rep = VStepCertifier(eq3.data, eq3.modality_sizes, eq3.lam1, 0.0).certify(
             Vr, np.zeros((c, 1)), rtol, step="representation")
         rows.append(SuiteRow("certificate[eq3, clarabel]", "check", "PASS" if rep.ok else "FAIL",
                              f"F = {fmt(rep.objective)}, bound {fmt(rep.bound)} (rel {fmt(rep.relative_bound)})", rep))
-    except Exception as exc:  # a solver failure is reported in the table, not raised
+    except SolverError as exc:
+        # A solve stopped by its share of the budget is not a failure of the package.
+        verdict = "INCOMPLETE" if exc.status == "time_limit" else "FAIL"
+        rows.append(SuiteRow("certificate[eq3, clarabel]", "check", verdict, f"{type(exc).__name__}: {exc}"[:160]))
+    except Exception as exc:  # any other failure is reported in the table, not raised
         rows.append(SuiteRow("certificate[eq3, clarabel]", "check", "FAIL", f"{type(exc).__name__}: {exc}"[:120]))
     say("convexity probe")
     # The final point is probed only when its Hessian is small enough to be formed exactly:
@@ -237,4 +295,4 @@ def run_suite(
     rows.append(SuiteRow("convexity[F]", "finding", "FINDING" if conv.violated else "PASS", figs, conv))
     runtime = time.perf_counter() - t_start
     say(f"done in {runtime:.1f} s")
-    return SuiteReport(rows=rows, params=params, runtime=runtime)
+    return SuiteReport(rows=rows, params=params, runtime=runtime, budget=budget)

@@ -88,15 +88,17 @@ def test_lambda_zero_steps_never_below_exact_gap(seed, n, sizes, kind, e, where)
         return
     Vf = np.array([[float(x) for x in row] for row in Vw])
     Vp = Vf + where * (np.abs(Vf).max() + 1e-300) * rng.standard_normal(Vf.shape)
-    rep = cv.certify_v_step(Vp, U, X, Y, Z, sizes, 0.0, 0.0)
     gap = exact_objective(Vp, U, X, Y, Z, sizes, 0, 0) - exact_objective_frac(Vw, _frac(U), X, Y, Z, sizes, 0, 0)
-    assert rep.bound >= float(gap), (rep.summary, float(gap))
-    assert not (rep.ok and float(gap) > rep.tolerance)
+    for measured in (False, True):  # the modelled and the measured backward error
+        rep = cv.certify_v_step(Vp, U, X, Y, Z, sizes, 0.0, 0.0, measured=measured)
+        assert rep.bound >= float(gap), (measured, rep.summary, float(gap))
+        assert not (rep.ok and float(gap) > rep.tolerance)
     Vrf = np.array([[float(x) for x in row] for row in Vr])
     Vq = Vrf + where * (np.abs(Vrf).max() + 1e-300) * rng.standard_normal(Vrf.shape)
-    rr = cv.certify_representation(Vq, X, Z, sizes, 0.0)
     gap = exact_objective(Vq, None, X, None, Z, sizes, 0, 0) - exact_objective_frac(Vr, None, X, None, Z, sizes, 0, 0)
-    assert rr.bound >= float(gap), (rr.summary, float(gap))
+    for measured in (False, True):
+        rr = cv.certify_representation(Vq, X, Z, sizes, 0.0, measured=measured)
+        assert rr.bound >= float(gap), (measured, rr.summary, float(gap))
     # U-step at the witness V (its XV has full column rank exactly unless a column of V is 0).
     try:
         Uw = exact_u_step_lstsq(X, Vf, Y)
@@ -138,10 +140,11 @@ def test_penalised_steps_never_below_exact_gap_to_a_solved_witness(seed, n, size
     f = lambda V: exact_objective(V, U, X, Y, Z, sizes, lam, lam)  # noqa: E731
     fw, Vw = _best_witness(sols + [np.zeros((d, c))], f)
     Vp = sols[0] + where * (np.abs(sols[0]).max() + 1e-3) * rng.standard_normal((d, c))
-    rep = cv.certify_v_step(Vp, U, X, Y, Z, sizes, lam, lam)
     gap = float(f(Vp) - fw)
-    assert rep.bound >= gap, (rep.summary, gap)
-    assert not (rep.ok and gap > rep.tolerance)
+    for measured in (False, True):
+        rep = cv.certify_v_step(Vp, U, X, Y, Z, sizes, lam, lam, measured=measured)
+        assert rep.bound >= gap, (measured, rep.summary, gap)
+        assert not (rep.ok and gap > rep.tolerance)
     # U-step at the witness V.
     try:
         us = [solve_u_step(X, Y, Vw, sizes, lam, solver=k) for k in ("clarabel",)]
@@ -161,8 +164,9 @@ def test_penalised_steps_never_below_exact_gap_to_a_solved_witness(seed, n, size
     fr = lambda V: exact_objective(V, None, X, None, Z, sizes, lam, 0.0)  # noqa: E731
     fwr, _ = _best_witness(vr + [np.zeros((d, c))], fr)
     Vq = vr[0] + where * (np.abs(vr[0]).max() + 1e-3) * rng.standard_normal((d, c))
-    rr = cv.certify_representation(Vq, X, Z, sizes, lam)
-    assert rr.bound >= float(fr(Vq) - fwr), rr.summary
+    for measured in (False, True):
+        rr = cv.certify_representation(Vq, X, Z, sizes, lam, measured=measured)
+        assert rr.bound >= float(fr(Vq) - fwr), (measured, rr.summary)
 
 
 def _rank_deficient_v(rng, d, c, sizes, kind):
