@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -79,7 +80,10 @@ def solve_conic(step: ConicStep, solver: str = "clarabel", **options: object) ->
     limit = opts.get(TIME_LIMIT_OPTION[name])
     t0 = time.perf_counter()
     try:
-        step.problem.solve(solver=CONIC_SOLVERS[name], **opts)
+        with warnings.catch_warnings():
+            if limit is not None:  # a run its time limit stops is reported below, as such
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            step.problem.solve(solver=CONIC_SOLVERS[name], **opts)
     except cp.error.SolverError as exc:
         raise SolverError(f"{name} failed: {exc}", solver=name, status="solver_error") from exc
     status = step.problem.status

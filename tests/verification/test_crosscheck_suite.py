@@ -170,3 +170,68 @@ def test_suite_verdict_says_incomplete_and_which_checks():
     rep.rows.append(SuiteRow("d", "check", "FAIL", ""))
     assert not rep.ok and rep.verdict == "FAIL"
     assert SuiteReport(rows=rows[:1]).verdict == "PASS"
+
+
+def test_budget_summary_says_by_how_much_and_where_it_was_exceeded():
+    from convexterrain.verification.budget import SolverBudget
+
+    b = SolverBudget(10.0)
+    assert b.share(2) == 5.0
+    b.charge("mm", 5.0, 4.0)
+    assert b.share(1) == 6.0 and b.summary() == "solver time 4.0 s of a 10 s budget"
+    b.charge("V-step clarabel", 6.0, 9.5)
+    assert b.exceeded == 3.5 and b.share(1) == 1.0  # never below the minimum share
+    assert "EXCEEDED by 3.5 s" in b.summary() and "V-step clarabel, 9.5 s against its share of 6.0 s" in b.summary()
+
+
+def test_alternating_stops_inside_a_step_at_its_time_limit(small_problem):
+    """Clarabel gets what is left of the solver's time limit; a step it stops ends the run at the last iterate."""
+    from convexterrain.solvers import Alternating, alternating
+    from convexterrain.solvers.init import resolve_start
+
+    ds = small_problem
+    prob = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.5, 0.5)
+    seen = []
+    real = alternating.solve_conic
+
+    def spy(step, conic, **options):  # record the limit handed to Clarabel, then let it run out of time
+        seen.append(options.get("time_limit"))
+        return real(step, conic, **{**options, "time_limit": 1e-9})
+
+    alternating.solve_conic = spy
+    try:
+        res = Alternating(time_limit=30.0).solve(prob)
+    finally:
+        alternating.solve_conic = real
+    V0, U0 = resolve_start(prob, None, None)
+    assert res.status == "time_limit" and not res.converged and 0 < seen[0] <= 30.0
+    assert np.array_equal(res.V, V0) and np.array_equal(res.U, U0)
+    assert Alternating(tol=1e-10).solve(prob).converged  # without a limit the same run converges
+
+
+def test_conic_time_limit_is_reported_as_such(small_problem):
+    from convexterrain import SolverError
+    from convexterrain.solvers.conic_solve import solve_conic, time_limit_options
+    from convexterrain.tral.conic import v_step_problem
+
+    ds = small_problem
+    prob = TRALProblem.from_arrays(ds.X, ds.Y, ds.Z, ds.modality_sizes, 0.5, 0.5)
+    step = v_step_problem(prob.data, prob.modality_sizes, 0.5, 0.5, np.ones((3, 2)))
+    assert time_limit_options("scs", 2.0) == {"time_limit_secs": 2.0} and time_limit_options("clarabel", None) == {}
+    with pytest.raises(SolverError) as err:
+        solve_conic(step, "clarabel", **time_limit_options("clarabel", 1e-9))
+    assert err.value.status == "time_limit"
+    assert solve_conic(step, "clarabel", **time_limit_options("clarabel", 60.0)).shape == (prob.shape[0], 3)
+
+
+def test_warm_started_solver_is_labelled_and_left_out_of_agreement(small_problem):
+    ds = small_problem
+    rep = cv.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, 1.0, 1.0, solvers=("mm", "alternating"), time_budget=20,
+                       progress=False)
+    rows = {r.check: r for r in rep.rows}
+    assert "warm-started from mm's final point" in rows["partial_optimum[alternating]"].figures
+    assert "alternating (from mm)" in rows["agreement[full problem]"].figures
+    cold = cv.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, 1.0, 1.0, solvers=("mm", "alternating"), time_budget=20,
+                        progress=False, warm_start=())
+    assert "warm-started" not in cold.table() and cold.ok
+    assert "solver time" in cold.table() and cold.to_dict()["budget"]["used"] > 0
