@@ -88,8 +88,11 @@ def solve_conic(step: ConicStep, solver: str = "clarabel", **options: object) ->
         raise SolverError(f"{name} failed: {exc}", solver=name, status="solver_error") from exc
     status = step.problem.status
     # A solver stopped by its own time limit reports user_limit (Clarabel) or optimal_inaccurate (SCS,
-    # OSQP); the wall time tells that apart from a loss of accuracy.
-    if status in (cp.USER_LIMIT, cp.OPTIMAL_INACCURATE) and limit is not None and time.perf_counter() - t0 >= limit:
+    # OSQP); the time spent tells that apart from a loss of accuracy. Clarabel's own clock, which its
+    # limit is checked against, also counts the update of the problem data before our call returns to
+    # it, so its reported solve time can exceed the wall time measured here: either one counts.
+    spent = max(time.perf_counter() - t0, float(getattr(step.problem.solver_stats, "solve_time", 0.0) or 0.0))
+    if status in (cp.USER_LIMIT, cp.OPTIMAL_INACCURATE) and limit is not None and spent >= limit:
         raise SolverError(f"{name} stopped by its time limit of {limit:g} s (status {status!r})", solver=name,
                           status="time_limit")
     if status != cp.OPTIMAL:

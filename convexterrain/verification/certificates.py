@@ -292,12 +292,15 @@ class VStepCertifier:
         if self.l1n <= 0:
             return rho
         spec = self.spec
-        Rt = (spec.P.T @ R_M @ W) / np.sqrt(m)[None, :]
-        n_r = float(np.sqrt(np.sum((R_M @ W) ** 2 / m[None, :])))
-        # ‖P̂ᵀr‖ ≤ ‖Pᵀr‖ + basis_err ‖r‖, plus the rounding of Pᵀr, of R_M itself and of the scaling by W, m.
+        r = (R_M @ W) / np.sqrt(m)[None, :]
+        n_r = float(np.linalg.norm(r))
+        # ‖P̂ᵀr‖ ≤ ‖Pᵀr‖ + basis_err ‖r‖, plus the rounding of Pᵀr (γ_n |P|ᵀ|r|), of R_M itself (m ≥ 1) and
+        # of the c × c scaling by W, m (in g).
         g = _gamma(spec.P.shape[0], *Vn.shape, U.shape[1])
-        p_r = float(np.linalg.norm(Rt)) * (1 + g) + (spec.basis_err + g) * n_r + self._residual_error(Vn, U, R_M)
-        n_r += self._residual_error(Vn, U, R_M)
+        dR = self._residual_error(Vn, U, R_M) * (1 + spec.basis_err)
+        p_r = (float(np.linalg.norm(spec.P.T @ r)) * (1 + g) + (spec.basis_err + g) * n_r
+               + _gamma(spec.P.shape[0]) * float(np.linalg.norm(np.abs(spec.P).T @ np.abs(r))) + dR)
+        n_r = n_r * (1 + g) + dR
         e = spec.err * float(np.sqrt(m.max())) * (1 + g)
         nV = float(np.linalg.norm(Vn))
         for _ in range(5):

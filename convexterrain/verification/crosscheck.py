@@ -163,7 +163,8 @@ def step_verdict(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[str
 
     * FAIL — some lower bound is above a value another solver attained (beyond the rounding
       of two evaluations of F): a certificate is violated, or a solver's objective is wrong.
-    * PASS — no violation, and every solved point is within ``rtol · |F_i|`` of L*.
+    * PASS — no violation, and every solved point is within ``rtol · |F_i|`` of L* (a point kept
+      from a run that its time limit stopped, ``stopped``, contributes its lower bound only).
     * INCOMPLETE — no violation, but some point is not certified to ``rtol``: the reason
       says whether that solver is *proven* inaccurate (its value is more than the tolerance
       above another's) or the certificates are too loose to decide (naming the largest term
@@ -184,8 +185,13 @@ def step_verdict(steps: Sequence[dict], rtol: float = DEFAULT_RTOL) -> tuple[str
     for s, f in zip(solved, vals):
         tol = rtol * abs(f)
         s["certified_gap"] = float(f - lo)
-        if f - lo > tol:
+        # A run its time limit stopped did not finish: its lower bound counts (every certified lower
+        # bound is valid), its point is not judged, as a run that returned nothing would not be.
+        if f - lo > tol and not s.get("stopped", "").startswith(("time limit", "max_iter")):
             late.append((s, f))
+    if not any(not s.get("stopped", "").startswith(("time limit", "max_iter")) for s in solved):
+        return "INCOMPLETE", "no V-step solver finished (" + "; ".join(
+            f"{s['solver']} {s.get('stopped') or s['status']}" for s in steps) + ")", lo
     if not late:
         return "PASS", "", lo
     s, f = max(late, key=lambda t: t[1] - lo)

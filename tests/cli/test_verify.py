@@ -22,4 +22,5 @@ def test_default_verify_reaches_a_verdict(capsys):
     assert "alternating (from mm)" in rows["agreement[full problem]"]["figures"]
     assert rep["params"]["v_step_backward_error"] == "measured on X"
     budget = rep["budget"]
-    assert budget["seconds"] == 22.0 and {c["what"] for c in budget["calls"]} >= {"mm", "alternating", "V-step clarabel"}
+    assert budget["seconds"] == 22.0
+    assert {c["what"] for c in budget["calls"]} >= {"mm", "alternating", "V-step clarabel", "Eq. (3) clarabel"}

@@ -235,3 +235,12 @@ def test_warm_started_solver_is_labelled_and_left_out_of_agreement(small_problem
                         progress=False, warm_start=())
     assert "warm-started" not in cold.table() and cold.ok
     assert "solver time" in cold.table() and cold.to_dict()["budget"]["used"] > 0
+
+
+def test_step_verdict_uses_a_stopped_run_for_its_lower_bound_only():
+    stopped = {**_step("mm", 10.0 + 1e-3, 1e-3 + 1e-7), "stopped": "time limit after 25 updates"}
+    # clarabel's own bound is loose; the stopped mm run's lower bound (10 − 1e-7) certifies it.
+    verdict, why, lo = cv.crosscheck.step_verdict([_step("clarabel", 10.0, 1e-2), stopped], rtol=1e-6)
+    assert verdict == "PASS" and lo == pytest.approx(10.0 - 1e-7)
+    verdict, why, _ = cv.crosscheck.step_verdict([stopped], rtol=1e-6)
+    assert verdict == "INCOMPLETE" and "no V-step solver finished" in why and "time limit after 25" in why
