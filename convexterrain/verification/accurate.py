@@ -41,8 +41,10 @@ def _exponents(A: np.ndarray, axis: int) -> np.ndarray:
 def _slices(A: np.ndarray, axis: int, bits: int) -> tuple[list[np.ndarray], np.ndarray]:
     """Exact slices of A (each an integer times 2^(e − t·bits), |integer| < 2^bits) and the bound on the remainder."""
     e = _exponents(A, axis)
-    if e.min(initial=0) - _SLICES * bits < -1000:  # the slices' unit would be subnormal: not exact any more
-        raise ValueError("entries too small for error-free slicing; rescale the matrix by a power of two first")
+    # Both factors within 2^±500: the products' units (at least 2^(e_A + e_B − 6b)) stay normal numbers
+    # and nothing overflows, so every slice product is exact.
+    if e.min(initial=0) - _SLICES * bits < -500 or e.max(initial=0) > 500:
+        raise ValueError("entries out of range for error-free slicing; rescale the matrix by a power of two first")
     rest = A.astype(float, copy=True)
     out = []
     for t in range(1, _SLICES + 1):

@@ -202,7 +202,10 @@ class VStepCertifier:
         self.nd = _scaled(data, self.alpha, self.beta)  # the step in normalised units
         self.l1n, self.l2n = self.lam1 / (self.alpha * self.beta), self.lam2 / (self.alpha * self.beta)
         self._absA = np.abs(self.nd.A)
-        raw = (Spectral.measure if measured else Spectral.of)(self.nd.A)
+        try:
+            raw = (Spectral.measure if measured else Spectral.of)(self.nd.A)
+        except ValueError:  # entries beyond the range of the error-free products: the model, as before
+            raw = Spectral.of(self.nd.A)
         self.spec = Spectral(raw.P, raw.s, raw.Qt, raw.p, raw.err + _qr_error(data, raw.smax), raw.basis_err,
                              raw.measured)
         # A natural size of V, ‖XᵀZ‖/‖X‖² (≤ the least-squares V's norm), in the caller's units:

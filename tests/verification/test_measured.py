@@ -92,3 +92,17 @@ def test_measured_certificate_on_rank_deficient_features():
     assert abs(meas.objective - model.objective) <= 1e-12 * model.objective
     assert meas.terms["perturbation"] < model.terms["perturbation"] / 5
     assert meas.bound < model.bound
+
+
+def test_measured_falls_back_to_the_model_outside_the_range_of_error_free_products():
+    from convexterrain.tral.stats import LeastSquaresData
+    from convexterrain.verification.certificates import VStepCertifier
+
+    rng = np.random.default_rng(4)
+    X = rng.standard_normal((20, 4))
+    X[3] *= 1e-170  # a sample row 1e-170 below the others: its slices' unit would underflow
+    Z = np.eye(2)[np.arange(20) % 2]
+    Y = rng.standard_normal((20, 1))
+    cert = VStepCertifier(LeastSquaresData.raw(X, Y, Z), (2, 2), 0.1, 0.1, measured=True)
+    assert not cert.spec.measured
+    assert np.isfinite(cert.certify(np.zeros((4, 2)), np.ones((2, 1))).bound)
