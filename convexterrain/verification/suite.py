@@ -26,7 +26,7 @@ from ..tral.stats import QR_MEMORY_BUDGET, LeastSquaresData, check_arrays
 from .budget import SolverBudget
 from .certificates import DEFAULT_RTOL, VStepCertifier
 from .convexity import DENSE_LIMIT, convexity_probe_on
-from .crosscheck import crosscheck_v_step, run_solver, step_verdict
+from .crosscheck import crosscheck_v_step, mm_v_step_from, run_solver, step_verdict
 from .decrease import decrease_facts, objective_decrease
 from .kkt import kkt_v_step_from
 from .partial import certify_partial_problem
@@ -214,13 +214,32 @@ def run_suite(
         figs = (f"F = {fmt(part.objective)}; V|U bound {fmt(rv.bound)} (rel {fmt(rv.relative_bound)}), "
                 f"U|V bound {fmt(ru.bound)} (rel {fmt(ru.relative_bound)}); {res.status} after "
                 f"{res.n_iter} it, {res.wall_time:.2f} s{note}")
+        certified, proven_not = part.ok, False
+        if claims and rv.bound > rtol * abs(rv.objective) and np.isfinite(rv.objective):
+            # The V-step bound of this point can be loose where X is rank-deficient (κ, docs/mathematics.md
+            # §7) although the point is optimal. A second point of the same V-step, mm's V-update iterated
+            # from this one, gives another certified lower bound L on min_V F(·, U), valid for this point
+            # too: V is within F(V, U) − max(L, its own) of it. Conversely, if that point's F is lower
+            # by more than the tolerance, this V is proven not to be a V-step optimum.
+            share = budget.share(len(solvers) - k + 1)
+            t0 = time.perf_counter()
+            Vp, stopped = mm_v_step_from(problem, res.U, res.V, time_limit=share)
+            budget.charge(f"V-step polish of {spec}", share, time.perf_counter() - t0)
+            rp = cert.certify(Vp, res.U, rtol)
+            gap = rv.objective - max(rv.lower_bound, rp.lower_bound)
+            certified = ru.ok and gap <= rtol * abs(rv.objective)
+            proven_not = rv.objective - rp.objective > rtol * abs(rv.objective)
+            figs += (f"; mm's V-step from this V ({stopped}): F {fmt(rp.objective - rv.objective)} from it, lower "
+                     f"bound {fmt(rp.lower_bound)}, so V|U within {fmt(gap)} (rel {fmt(gap / abs(rv.objective))})")
         if not claims:
             verdict = "PASS" if part.ok else "FINDING"
             role = "finding"
-        elif not res.converged:
-            verdict, role = ("PASS" if part.ok else "INCOMPLETE"), "check"
+        elif certified:
+            verdict, role = "PASS", "check"
         else:
-            verdict, role = ("PASS" if part.ok else "FAIL"), "check"
+            # Not certified is not proven wrong: FAIL only when the point is shown not to be a V-step
+            # optimum (a lower F found at its U) by a solver that says it converged.
+            verdict, role = ("FAIL" if proven_not and res.converged else "INCOMPLETE"), "check"
         rows.append(SuiteRow(f"partial_optimum[{spec}]", role, verdict, figs, part))
     if results:
         best = min(results, key=lambda k: results[k].objective)
@@ -240,7 +259,8 @@ def run_suite(
         say(f"KKT residuals per modality at the final point of {best}")
         kkt = kkt_v_step_from(cert, bres.V, bres.U, names)
         worst = max(kkt.modalities, key=lambda m: m["relative_displacement"])
-        kkt_certified = any(row.check == f"partial_optimum[{best}]" and row.verdict == "PASS" for row in rows)
+        kkt_certified = any(row.check == f"partial_optimum[{best}]" and row.verdict == "PASS" and row.report.ok
+                            for row in rows)
         rows.append(SuiteRow(f"kkt[v_step, {best}]", "check" if kkt_certified else "finding",
                              "PASS" if kkt.ok else ("FAIL" if kkt_certified else "FINDING"),
                              f"worst modality {worst['name']}: rel residual {fmt(worst['relative_residual'])}, "

@@ -244,3 +244,31 @@ def test_step_verdict_uses_a_stopped_run_for_its_lower_bound_only():
     assert verdict == "PASS" and lo == pytest.approx(10.0 - 1e-7)
     verdict, why, _ = cv.crosscheck.step_verdict([stopped], rtol=1e-6)
     assert verdict == "INCOMPLETE" and "no V-step solver finished" in why and "time limit after 25" in why
+
+
+def test_partial_optimum_fails_only_when_a_lower_f_is_found_at_the_same_u(small_problem, monkeypatch):
+    """A converged run whose V is not a V-step optimum: mm's V-step from that V finds a lower F, so FAIL.
+    The same point from a run stopped by its time limit is INCOMPLETE; the unperturbed point PASSes."""
+    from convexterrain.verification import suite
+
+    real = suite.run_solver
+    state = {"converged": True, "shift": 1e-2}
+
+    def fake(problem, spec, **kw):
+        status, res = real(problem, spec, **kw)
+        res.V = res.V + state["shift"] * np.abs(res.V).max()  # moved off the V-step optimum
+        res.objective = problem.objective(res.V, res.U)
+        res.history[-1] = res.objective
+        res.converged = state["converged"]
+        return status, res
+
+    monkeypatch.setattr(suite, "run_solver", fake)
+    ds = small_problem
+    run = lambda: {r.check: r for r in cv.run_suite(ds.X, ds.Y, ds.Z, ds.modality_sizes, 1.0, 1.0,  # noqa: E731
+                                                      solvers=("mm",), time_budget=10, progress=False).rows}
+    row = run()["partial_optimum[mm]"]
+    assert row.verdict == "FAIL" and "mm's V-step from this V" in row.figures
+    state["converged"] = False
+    assert run()["partial_optimum[mm]"].verdict == "INCOMPLETE"
+    state.update(converged=True, shift=0.0)
+    assert run()["partial_optimum[mm]"].verdict == "PASS"
