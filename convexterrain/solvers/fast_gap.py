@@ -62,6 +62,7 @@ class GramFactor:
         w, Q = np.linalg.eigh(0.5 * (G + G.T))
         keep = w > max(float(w.max(initial=0.0)), 0.0) * _RANK_RTOL
         self.basis, self.evals = Q[:, keep], w[keep]
+        self._eig = (np.maximum(w, 0.0), Q)
 
     @property
     def singular(self) -> bool:
@@ -73,6 +74,14 @@ class GramFactor:
             return scipy.linalg.cho_solve(self.chol, E, check_finite=False)
         C = self.basis.T @ E
         return self.basis @ (C / self.evals[:, None])
+
+    def solve_shifted(self, E: np.ndarray, tau: float) -> np.ndarray:
+        """(G + τI)⁻¹E, τ > 0: a non-singular stand-in for G⁻¹ when G is singular (a
+        preconditioner must not annihilate the flat directions it is meant to search)."""
+        if self.chol is not None:
+            return self.solve(E)
+        w, Q = self._eig
+        return Q @ ((Q.T @ E) / (w + tau)[:, None])
 
     def split(self, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(S_r, S_n): the parts of S in the range of G and orthogonal to it."""
@@ -149,6 +158,29 @@ def fit_gamma(Nj: np.ndarray, U: np.ndarray, radius: float) -> np.ndarray:
     return gam @ Qt
 
 
+def scaled_dual_gap(q: float, grad: np.ndarray, V: np.ndarray, pen: float, T: np.ndarray, sizes: tuple[int, ...],
+                    lam1: float, q_floor: float = 0.0) -> float:
+    """The gap at the dual point S = −θ∇q(V) (docs/mathematics.md §11), sound for every G.
+
+    −∇q(V) = A + T with T = ΓUᵀ (Γ in the λ2-balls) and A = −∇q − T; θ = min(1, λ1/max_b ‖A_b‖)
+    makes θA, θΓ feasible. Because S is a multiple of the gradient, inf_V' q(V') + ⟨S, V'⟩ is
+    exactly q(V) + ⟨S, V⟩ − (1 − θ)² (q(V) − inf q), whatever the rank of G, and inf q ≥
+    ``q_floor`` (q is a sum of squares, so 0 is always valid):
+
+        gap = P(V) + θ⟨∇q(V), V⟩ + (1 − θ)² (q(V) − q_floor).
+
+    No part of S can lie off range(G), so nothing is paid for flat directions, and at the
+    optimum θ = 1 and the gap is P(V*) − ⟨S*, V*⟩ = 0.
+    """
+    if lam1 <= 0:
+        # S = θ(−∇q) needs −∇q = ΓUᵀ exactly, which holds only at an exact least-squares
+        # solution of the columns outside range(U): no useful θ.
+        return float("inf")
+    worst = float(np.sqrt(group_sq_norms(-grad - T, sizes)).max(initial=0.0))
+    theta = min(1.0, lam1 / worst) if worst > 0 else 1.0
+    return pen + theta * float(np.sum(grad * V)) + (1.0 - theta) ** 2 * max(q - q_floor, 0.0)
+
+
 def v_step_gap(
     datafit: VStepDatafit,
     factor: GramFactor,
@@ -162,49 +194,52 @@ def v_step_gap(
 ) -> Gap:
     """Duality gap of the V-step at V (module docstring); ``U=None`` is Eq. (3).
 
-    ``Gam`` is an optional A-part of the dual from the solver (projected onto the balls);
-    without it, :func:`zero_block_gammas` builds one.
+    The smaller of two sound gaps (docs/mathematics.md §11): the scaled dual point
+    S = −θ∇q (:func:`scaled_dual_gap`, any G), and the dual point clipped block by block
+    with the exact excess ⟨E, G⁻¹EM⁻¹⟩ when G is positive definite. When G is singular
+    and λ1 = 0 only the clipped point is available, with its null part paid for by κ
+    (directions below the eigendecomposition's resolution are then taken as exactly
+    null: G alone cannot tell them apart). ``Gam`` is an optional A-part of the dual
+    from the solver (projected onto the balls); without it, :func:`zero_block_gammas`
+    builds one.
     """
     GV = datafit.G @ V if GV is None else GV
     grad = datafit.gradient(V, GV)
     N = -grad
     use_a = U is not None and lam2 > 0
     pen = lam1 * RNorm(sizes).value(V) + (lam2 * ANorm(sizes).value(V, U) if use_a else 0.0)
-    F = datafit.value(V, GV) + pen
+    q = datafit.value(V, GV)
+    F = q + pen
     if use_a:
         Gam = zero_block_gammas(N, V, U, sizes, lam2) if Gam is None else project_frobenius_balls(Gam, sizes, lam2)
         T = Gam @ U.T
     else:
         Gam, T = None, np.zeros_like(V)
+    best = scaled_dual_gap(q, grad, V, pen, T, sizes, lam1)
+    if factor.singular and lam1 > 0:
+        # The clipped dual point has a part off range(G) that does not vanish at the optimum
+        # when G has weakly curved directions cut as null (its κ stayed at 0.6 on the
+        # simulated data where the scaled point gives 1e-3): not used.
+        return Gap(max(best, 0.0), F)
     rem = N - T
     if lam1 > 0:
         bn = np.sqrt(group_sq_norms(rem, sizes))
-        if not use_a:
-            # Scaling keeps S = sN in the range of G: no κ term even when G is singular.
-            worst = float(bn.max(initial=0.0))
-            A_s = rem * (min(1.0, lam1 / worst) if worst > 0 else 1.0)
-        else:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                scale = np.where(bn > lam1, lam1 / bn, 1.0)
-            A_s = rem * np.repeat(scale, sizes, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(bn > lam1, lam1 / bn, 1.0)
+        A_s = rem * np.repeat(scale, sizes, axis=0)
     else:
         A_s = np.zeros_like(V)
     S = A_s + T
     S_r, S_n = factor.split(S)
     kappa = 0.0
-    if np.any(S_n):
-        if lam1 > 0:
-            # S_n itself, read as an R-type dual element: ⟨S_n, V*⟩ ≥ −max_b ‖S_n[b]‖ · R(V*).
-            # It vanishes at the optimum (S → −∇q ∈ range G), unlike its R- and A-parts.
-            kappa = _kappa(F, float(np.sqrt(group_sq_norms(S_n, sizes)).max(initial=0.0)), lam1, 0.0, lam2)
-        else:
-            # S_n = (Π⊥Γ)Uᵀ: ⟨S_n, V*⟩ ≥ −max_j ‖(Π⊥Γ)_j‖ · A(V*).
-            b = float(np.sqrt(group_sq_norms(factor.null_part(Gam), sizes).sum(axis=1)).max(initial=0.0))
-            kappa = _kappa(F, 0.0, lam1, b, lam2)
+    if np.any(S_n) and use_a:
+        # λ1 = 0, S_n = (Π⊥Γ)Uᵀ: ⟨S_n, V*⟩ ≥ −max_j ‖(Π⊥Γ)_j‖ · A(V*), and λ2 A(V*) ≤ F(V).
+        b = float(np.sqrt(group_sq_norms(factor.null_part(Gam), sizes).sum(axis=1)).max(initial=0.0))
+        kappa = _kappa(F, 0.0, lam1, b, lam2)
     E = 0.5 * (grad + S_r)
     excess = float(np.sum(E * np.linalg.solve(datafit.M, factor.solve(E).T).T))
     gap = excess + pen - float(np.sum(S_r * V)) + kappa
-    return Gap(max(gap, 0.0), F)
+    return Gap(max(min(gap, best), 0.0), F)
 
 
 def u_step_gap(datafit: UStepDatafit, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...], lam2: float,

@@ -50,6 +50,14 @@ class _Pattern:
         return b[self.rows]
 
 
+def _norm_curvature(rn: np.ndarray, an: np.ndarray, free: np.ndarray, lam1: float, lam2: float) -> float:
+    """Median of λ1/‖V_b‖ over the non-zero R-blocks (λ2/‖V^jU‖ when λ1 = 0), per entry of V."""
+    with np.errstate(divide="ignore"):
+        c = lam1 / rn[free] if lam1 > 0 else lam2 / np.broadcast_to(an, free.shape)[free]
+    c = c[np.isfinite(c) & (c > 0)]
+    return float(np.median(c)) if c.size else 1.0
+
+
 def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
                   lam1: float, lam2: float, rtol: float) -> tuple[np.ndarray, Gap] | None:
     """Newton's method on the zero pattern of V (module docstring); (V, gap) or None."""
@@ -97,8 +105,12 @@ def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.nda
                 out += lam2 * (np.where(an > 0, (E - Gam * dotsA) / an, 0.0) @ U.T)
             return out * free
 
-        def precond(R: np.ndarray) -> np.ndarray:
-            return 0.5 * (factor.solve(R * free) @ Minv) * free
+        # G singular: (G + τI)⁻¹, τ the typical curvature of the norms, which is all the
+        # curvature a flat direction has (G⁺ would keep CG out of those directions).
+        tau = _norm_curvature(rn, an, free, lam1, lam2) / (2.0 * float(np.linalg.eigvalsh(M)[0]))
+
+        def precond(R: np.ndarray, tau=tau) -> np.ndarray:
+            return 0.5 * (factor.solve_shifted(R * free, tau) @ Minv) * free
 
         # Preconditioned CG on hess(δ) = −grad, from δ = 0 (every iterate a descent direction).
         delta = np.zeros_like(X)
