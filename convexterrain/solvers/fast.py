@@ -190,6 +190,7 @@ class Fast(Solver):
         # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
         self._vgap = self._ugap = Gap(float("inf"), float("nan"))
         self._n_inner = {"v": 0, "u": 0}
+        self._u_rel = float("inf")
 
     def step(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, F: float) -> tuple[np.ndarray, np.ndarray]:
         data, sizes, lam1, lam2, tol = problem.data, problem.modality_sizes, problem.lam1, problem.lam2, self.tol
@@ -210,12 +211,16 @@ class Fast(Solver):
         df_u = UStepDatafit.from_data(data, V)
         self._ugap = u_step_gap(df_u, V, U, sizes, lam2)
         if self._ugap.gap > rtol_abs:
-            inner = max(0.5 * tol, 0.1 * self._ugap.relative)
+            # The gap measured here (Γ from the directions of V^jU) can be 100× above the one the
+            # last U-step certified with its ADMM Γ; a tenth of it alone was a fixed point that
+            # never reached tol (issue 9, n = 5, d = 4). The smaller of the two sets the target.
+            inner = max(0.5 * tol, 0.1 * min(self._ugap.relative, self._u_rel))
             try:
                 res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=self.inner_max_iter)
             except SolverError as exc:
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             U, self._ugap, self._n_inner["u"] = res_u.x, res_u.gap, self._n_inner["u"] + res_u.n_iter
+            self._u_rel = res_u.gap.relative
         return self._extrapolate(problem, V, U)
 
     def _extrapolate(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

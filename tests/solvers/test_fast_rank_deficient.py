@@ -1,0 +1,209 @@
+"""The ``fast`` solver on rank-deficient X (issue 9): histogram modalities whose columns sum
+to the constant feature, a duplicated column, d > n; and the full problem over a range of λ.
+
+On such X, G = XᵀX is singular. The V-step gap used to pay for the part of its dual point
+off range(G) (κ), and with weakly curved directions cut as null that part did not vanish
+at the optimum: a fit stopped with "fast V-step (fista) stopped after 10000 iterations".
+The gap is now taken at the scaled dual point S = −θ∇q, which is sound for every G
+(docs/mathematics.md §11); these tests fail on the earlier code.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import convexterrain as ct
+from convexterrain.estimators import ExistenceWarning
+from convexterrain.solvers import fast, solve
+from convexterrain.solvers.fast import _start
+from convexterrain.solvers.fast_vstep import VStepState
+from convexterrain.tral import TRALProblem
+from convexterrain.tral.existence import existence_certificate
+from convexterrain.tral.stats import LeastSquaresData
+from convexterrain.verification import certify_u_step, certify_v_step
+
+TIGHT = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+
+
+def histogram_instance(seed: int, n: int = 12, hist: tuple[int, ...] = (6, 5), d_f: int = 4, c: int = 3, r: int = 2):
+    """X = [two histograms (rows sum to 1), 4 features and a copy of the first]: rank ≤ d − 2,
+    and TRAL's constant feature adds a third exactly flat direction."""
+    rng = np.random.default_rng(seed)
+    H = [rng.dirichlet(np.ones(k), size=n) for k in hist]
+    F = rng.standard_normal((n, d_f))
+    X = np.hstack(H + [F, F[:, :1]])
+    labels = np.concatenate([np.arange(c), rng.integers(0, c, n - c)])
+    Y = rng.standard_normal((n, r)) + 0.5 * labels[:, None]
+    return X, Y, labels, (*hist, d_f + 1)
+
+
+def test_tral_fast_certifies_on_rank_deficient_x():
+    """d = 16 > n = 12, three flat directions: fast reaches mm's F (or lower), certified.
+    On the earlier code the same fit stopped at 'inner_max_iter' (relative V-gap 1.1e-6
+    against the 1.8e-7 asked for), uncertified."""
+    X, Y, labels, sizes = histogram_instance(2)
+    assert np.linalg.matrix_rank(X) <= X.shape[1] - 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExistenceWarning)
+        mm = ct.TRAL(lam1=0.1, lam2=0.1, solver="mm", max_iter=3000, tol=1e-8).fit(X, Y, labels, sizes)
+        fa = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast", max_iter=3000, tol=1e-8).fit(X, Y, labels, sizes)
+    assert mm.result_.converged
+    assert fa.result_.converged, fa.result_.status
+    assert fa.result_.objective <= mm.result_.objective * (1 + 1e-8)
+    cert = fa.result_.certificate
+    assert max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-8
+
+
+@st.composite
+def rank_deficient(draw):
+    seed = draw(st.integers(0, 2**31 - 1))
+    n = draw(st.integers(6, 20))
+    hist = tuple(draw(st.lists(st.integers(2, 5), min_size=1, max_size=2)))
+    X, Y, labels, sizes = histogram_instance(seed, n=n, hist=hist, d_f=draw(st.integers(1, 3)))
+    X = np.hstack([X, np.ones((n, 1))])  # the constant feature: flat with every histogram
+    sizes = (*sizes, 1)
+    Z = np.eye(3)[labels]
+    rng = np.random.default_rng(seed + 1)
+    return X, Y, Z, sizes, rng
+
+
+@settings(deadline=None, max_examples=15, suppress_health_check=[HealthCheck.too_slow])
+@given(rank_deficient(), st.sampled_from([(1.0, 0.0), (1.0, 1.0), (0.3, 2.0)]), st.sampled_from([0.05, 0.3]))
+def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
+    """On singular G: the fast V-step certifies 1e-8 at Clarabel's objective, and its gap at
+    perturbed points is never below their true suboptimality (measured against the best of
+    fast's and Clarabel's objectives, which is ≥ the minimum)."""
+    X, Y, Z, sizes, rng = inst
+    U = rng.standard_normal((Z.shape[1], Y.shape[1]))
+    lmax = ct.lambda_max(X, Z, sizes)
+    lam1, lam2 = scale * lmax * mix[0], scale * lmax * mix[1]
+    data = LeastSquaresData.compressed(X, Y, Z)
+    own = fast.v_step(data, sizes, lam1, lam2, U, rtol=1e-8, max_iter=100_000)
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam1, lam2)
+    try:
+        Vc = ct.solve_v_step(X, Y, Z, U, sizes, lam1, lam2, solver="clarabel", **TIGHT)
+    except ct.SolverError:
+        Vc = ct.solve_v_step(X, Y, Z, U, sizes, lam1, lam2, solver="clarabel")
+    f_ref = min(p.objective(own.x, U), p.objective(Vc, U))
+    assert p.objective(own.x, U) <= f_ref + 1e-8 * max(1.0, f_ref)
+    df = fast.VStepDatafit.from_data(data, U)
+    state = VStepState.build(df.G, sizes)
+    assert state.factor.singular
+    for t in (1e-6, 1e-3, 1e-1):
+        V = own.x + t * rng.standard_normal(own.x.shape)
+        gap = fast.v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
+        assert gap.gap >= p.objective(V, U) - f_ref - 1e-9 * max(1.0, f_ref)
+
+
+# ------------------------------------------------------------------ the full problem, Eq. (4)
+#
+# What is compared, and why. Eq. (4) is biconvex, not convex (docs/mathematics.md §3), so two
+# sound alternations from the same start may stop at different partial optima: fast's plain
+# alternation (anderson=False) solves each block step only to a tenth of the gap just measured
+# (inexact alternation), `alternating` solves each with Clarabel, and their paths separate by
+# the inner tolerances. Draws are kept only when F at the common start is below the existence
+# level L_∞ (docs/mathematics.md §10, with λ1 > 0): then every iterate of both monotone
+# alternations stays in a compact sublevel set and a partial optimum exists (elsewhere V → 0
+# while ‖U‖ grows and every solver creeps: measured, mm too after 20 000 iterations). For every
+# kept draw:
+#   1. fast certifies a partial optimum at 1e-10 (its own gaps), and the verification suite's
+#      independent certify_v_step / certify_u_step agree at 1e-7;
+#   2. at fast's point, the convex V-step at its U and the U-step at its V solved by Clarabel
+#      are no lower than fast's F beyond 1e-8 relative: (V, U) is a partial optimum by a second
+#      solver, not only by fast's own test; where the V-step is strictly convex (X of full
+#      column rank: the partial optimum in V is unique) Clarabel's zero pattern is fast's;
+#   3. when `alternating` from the same start stops at the same partial optimum (F within
+#      1e-6), the two agree to 1e-8 relative with the same zero pattern; when it stops
+#      elsewhere, that point must be a certified partial optimum too (certify_* at 1e-6) or
+#      `alternating` must not claim convergence. Draws where Clarabel fails inside
+#      `alternating` compare 1–2 only.
+@st.composite
+def full_instances(draw):
+    sizes = tuple(draw(st.lists(st.integers(1, 4), min_size=1, max_size=3)))
+    d = sum(sizes)
+    n = draw(st.integers(max(4, d // 2), 24))  # d > n in some draws
+    c, r = draw(st.integers(2, 3)), draw(st.integers(1, 2))
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    X = rng.standard_normal((n, d)) * rng.uniform(0.5, 2.0, d)
+    Z = np.eye(c)[np.concatenate([np.arange(c), rng.integers(0, c, n - c)])]
+    Y = Z @ rng.standard_normal((c, r)) + 0.3 * rng.standard_normal((n, r))
+    s1, s2 = draw(st.sampled_from([0.05, 0.3, 1.5])), draw(st.sampled_from([0.0, 0.05, 0.3]))
+    return X, Y, Z, sizes, s1, s2
+
+
+def _zero_blocks(norms: np.ndarray, scale: float) -> np.ndarray:
+    return norms <= 1e-6 * max(scale, 1e-3)
+
+
+@settings(deadline=None, max_examples=10, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(full_instances())
+def test_full_problem_fast_against_alternating(inst):
+    X, Y, Z, sizes, s1, s2 = inst
+    lmax = ct.lambda_max(X, Z, sizes)  # 1.5 λ_max: Eq. (3)'s all-zero threshold is passed
+    lam1, lam2 = s1 * lmax, s2 * lmax
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam1, lam2)
+    V0, U0 = _start(p, VStepState.build(p.data.gram, p.modality_sizes))
+    assume(existence_certificate(p, p.objective(V0, U0)).minimiser_exists)
+    res = solve(p, "fast", V0=V0, U0=U0, tol=1e-10, max_iter=2000, anderson=False)
+    assert res.converged, res.status
+    c = res.certificate
+    assert max(c["relative_v_step_gap"], c["relative_u_step_gap"]) <= 1e-10
+    # 1. the independent certificates
+    assert certify_v_step(res.V, res.U, X, Y, Z, sizes, lam1, lam2, rtol=1e-7).ok
+    assert certify_u_step(res.V, res.U, X, Y, sizes, lam2, rtol=1e-7).ok
+    # 2. a partial optimum by Clarabel's block steps (its default tolerances, ~1e-8: fast may be
+    # the more accurate of the two, so the comparison is one-sided)
+    F = res.objective
+    Vc = ct.solve_v_step(X, Y, Z, res.U, sizes, lam1, lam2, solver="clarabel")
+    Uc = ct.solve_u_step(X, Y, res.V, sizes, lam2, solver="clarabel")
+    assert F <= p.objective(Vc, res.U) + 1e-8 * max(1.0, F)
+    assert F <= p.objective(res.V, Uc) + 1e-8 * max(1.0, F)
+    scale = float(np.abs(res.V).max(initial=0.0))
+    if np.linalg.matrix_rank(X) == X.shape[1]:
+        assert np.array_equal(_zero_blocks(p.r_norm.block_norms(res.V), scale),
+                              _zero_blocks(p.r_norm.block_norms(Vc), scale))
+    # 3. the exact alternation from the same start
+    try:
+        alt = solve(p, "alternating", V0=V0, U0=U0, tol=1e-12, max_iter=200)
+    except ct.SolverError:
+        return
+    if abs(alt.objective - F) <= 1e-6 * max(1.0, F):
+        assert abs(alt.objective - F) <= 1e-8 * max(1.0, F), (alt.objective, F)
+        sa = max(scale, float(np.abs(alt.V).max(initial=0.0)))
+        assert np.array_equal(_zero_blocks(p.r_norm.block_norms(res.V), sa),
+                              _zero_blocks(p.r_norm.block_norms(alt.V), sa))
+    else:
+        ok = (certify_v_step(alt.V, alt.U, X, Y, Z, sizes, lam1, lam2, rtol=1e-6).ok
+              and certify_u_step(alt.V, alt.U, X, Y, sizes, lam2, rtol=1e-6).ok)
+        assert ok or not alt.converged, (
+            f"alternating claims a partial optimum that does not certify: fast F = {F}, alternating F = "
+            f"{alt.objective} ({alt.status})")
+
+
+def test_full_problem_above_the_all_zero_threshold():
+    """λ1 above Eq. (3)'s threshold and λ2 > 0: V = 0 exactly, certified, as alternating finds."""
+    X, Y, labels, sizes = histogram_instance(4, n=10)
+    Z = np.eye(3)[labels]
+    lam = 1.5 * ct.lambda_max(X, Z, sizes)
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam, 0.5 * lam)
+    res = solve(p, "fast", tol=1e-10, anderson=False)
+    assert res.converged and not np.any(res.V)
+    alt = solve(p, "alternating", tol=1e-12, max_iter=50, solver_options=TIGHT)
+    assert abs(alt.objective - res.objective) <= 1e-8 * max(1.0, res.objective)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fast_start_is_the_alternating_start(seed):
+    """Both alternations start from Algorithm 1's least-squares point (so comparison 3 above
+    is from the same start): fast's normal equations give the same F as the SVD route."""
+    from convexterrain.solvers.init import least_squares_init
+
+    X, Y, labels, sizes = histogram_instance(seed, n=20)
+    p = TRALProblem.from_arrays(X, Y, np.eye(3)[labels], sizes, 0.1, 0.1)
+    V0, U0 = _start(p, VStepState.build(p.data.gram, p.modality_sizes))
+    V1, U1 = least_squares_init(p)
+    assert abs(p.objective(V0, U0) - p.objective(V1, U1)) <= 1e-8 * p.objective(V1, U1)
