@@ -42,19 +42,23 @@ def histogram_instance(seed: int, n: int = 12, hist: tuple[int, ...] = (6, 5), d
 
 def test_tral_fast_certifies_on_rank_deficient_x():
     """d = 16 > n = 12, three flat directions: fast reaches mm's F (or lower), certified.
-    On the earlier code the same fit stopped at 'inner_max_iter' (relative V-gap 1.1e-6
-    against the 1.8e-7 asked for), uncertified."""
+
+    On the earlier code the same fit stopped at 'inner_max_iter' (FISTA's V-step at relative
+    gap 1.1e-6 against the 1.8e-7 asked for), uncertified. Measured on this instance: the
+    alternation creeps along a flat valley (mm stops at F = 4.9519986 at its default tol 1e-8
+    and at 4.9519971 at 1e-12; fast certifies 4.9519989 at 1e-8 and 4.9519971 at 1e-10), so
+    fast is asked for 1e-10 and compared with mm as a user runs it."""
     X, Y, labels, sizes = histogram_instance(2)
     assert np.linalg.matrix_rank(X) <= X.shape[1] - 2
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExistenceWarning)
         mm = ct.TRAL(lam1=0.1, lam2=0.1, solver="mm", max_iter=3000, tol=1e-8).fit(X, Y, labels, sizes)
-        fa = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast", max_iter=3000, tol=1e-8).fit(X, Y, labels, sizes)
+        fa = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast", max_iter=3000, tol=1e-10).fit(X, Y, labels, sizes)
     assert mm.result_.converged
     assert fa.result_.converged, fa.result_.status
-    assert fa.result_.objective <= mm.result_.objective * (1 + 1e-8)
+    assert fa.result_.objective <= mm.result_.objective
     cert = fa.result_.certificate
-    assert max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-8
+    assert max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-10
 
 
 @st.composite
