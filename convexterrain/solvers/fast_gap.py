@@ -5,18 +5,20 @@ linear images of V, so for every dual-feasible
 
     S = Aₛ + Γ Uᵀ,   ‖Aₛ[g_j, i]‖ ≤ λ1,   ‖Γ_j‖_F ≤ λ2,
 
-P(V') ≥ ⟨S, V'⟩ for all V', and min F_U ≥ inf_V' q(V') + ⟨S, V'⟩ (docs/mathematics.md §7).
-For S in the range of G that infimum is exact and, measured from V, it is
+P(V') ≥ ⟨S, V'⟩ for all V', and min F_U ≥ inf_V' q(V') + ⟨S, V'⟩ (docs/mathematics.md §7, §11).
+Two dual points are used, and the smaller of their gaps returned (each is sound):
 
-    F_U(V) − inf[q + ⟨S, ·⟩] = ⟨E, G⁻¹ E M⁻¹⟩ + P(V) − ⟨S, V⟩,   E = (∇q(V) + S)/2,
+* the scaled gradient S = −θ∇q(V) (:func:`scaled_dual_gap`): θ from the largest λ1-ball
+  violation of −∇q − ΓUᵀ; its gap P(V) + θ⟨∇q, V⟩ + (1 − θ)² q(V) is sound for every G,
+  singular or not, because a multiple of ∇q has no part along a flat direction of q;
+* −∇q clipped block by block, with the exact excess ⟨E, G⁻¹EM⁻¹⟩, E = (∇q + S)/2, when G
+  is positive definite; when G is singular this point is used only for λ1 = 0, its part S_n
+  off range(G) paid for by κ = F_U(V)·b/λ2, b the largest block norm of the A-part of S_n.
 
-which has no large constant to cancel. A part S_n of S outside the range of G (G
-singular, d > n) is paid for by κ = F_U(V)·max(a/λ1, b/λ2), a and b the largest block
-norms of its R- and A-parts, because λ1 R(V*) + λ2 A(V*) ≤ F_U(V*) ≤ F_U(V) (q ≥ 0).
-The gap is an upper bound on F_U(V) − min F_U and tends to 0 at the optimum when S is
-built from −∇q(V): split it into ΓUᵀ (Γ from the solver's own dual variable, or the
-directions of the non-zero blocks V^jU) and a remainder Aₛ, made feasible by scaling
-(λ2 = 0: S stays in the range of G) or by clipping per block.
+Γ comes from the solver's own dual variable or the directions of the non-zero blocks V^jU.
+The clipped point with κ for λ1 > 0 (the earlier gap) is not used: with weakly curved
+directions of G cut as null, its S_n does not vanish at the optimum (§11: 0.64 at a point
+where the scaled gap is 1.2e-3).
 
 U-step (V fixed): the same with q → p(U) = ‖XVU − Y‖², G → H = VᵀGV, S = VᵀΓ.
 
