@@ -122,7 +122,7 @@ def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
 #      solver, not only by fast's own test; where the V-step is strictly convex (X of full
 #      column rank: the partial optimum in V is unique) Clarabel's zero pattern is fast's;
 #   3. when `alternating` from the same start stops at the same partial optimum (F within
-#      1e-6), the two agree to 1e-8 relative with the same zero pattern. Draws where Clarabel
+#      1e-6), fast's F is not above it beyond 1e-8 relative and the zero patterns agree. Draws where Clarabel
 #      fails inside `alternating` compare 1–2 only.
 @st.composite
 def full_instances(draw):
@@ -185,7 +185,9 @@ def test_full_problem_fast_against_alternating(inst):
     except ct.SolverError:
         return
     if abs(alt.objective - F) <= 1e-6 * max(1.0, F):
-        assert abs(alt.objective - F) <= 1e-8 * max(1.0, F), (alt.objective, F)
+        # One-sided: `alternating` stops on a relative change of F, so it may stop short of the
+        # partial optimum (2e-6 above fast's certified F on one draw, with ‖U‖ = 53).
+        assert F <= alt.objective + 1e-8 * max(1.0, F), (alt.objective, F)
         sa = max(scale, float(np.abs(alt.V).max(initial=0.0)))
         assert np.array_equal(_zero_blocks(p.r_norm.block_norms(res.V), sa),
                               _zero_blocks(p.r_norm.block_norms(alt.V), sa))
