@@ -309,8 +309,14 @@ class Fast(Solver):
         return joint if joint is not None else self._extrapolate(problem, V, U)
 
     def _joint_applies(self) -> bool:
-        """Whether the joint Newton step may still run on the current zero pattern."""
-        return self.joint and self.anderson and not self._joint_tried
+        """Whether the joint Newton step may still run on the current zero pattern.
+
+        Not on a singular G: the joint step's preconditioner (2M⊗G)⁻¹ is then G⁺, blind to the
+        flat directions (as the V-step polish was before its (G + τI)⁻¹), and on a histogram
+        design it led the alternation to a point where FISTA's V-step could no longer reach
+        its target (tests/solvers/test_fast_rank_deficient.py); the plain alternation with
+        FISTA's polish certifies there."""
+        return self.joint and self.anderson and not self._joint_tried and not self._state.factor.singular
 
     def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Newton on the joint problem (:mod:`.fast_joint`) once the zero pattern of V is the

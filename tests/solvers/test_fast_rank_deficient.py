@@ -157,7 +157,7 @@ def test_full_problem_fast_against_alternating(inst):
         # Creeping, not stalling: F still falls over the last 100 alternations (where no minimiser
         # is proven, and where one is but the plain alternation is slow); the draw is not counted.
         h = res.history
-        assert h[-1] < h[-100], (res.status, h[-100], h[-1])
+        assert len(h) > 100 and h[-1] < h[-100], (res.status, len(h), h[-1])
         assume(False)
     c = res.certificate
     assert max(c["relative_v_step_gap"], c["relative_u_step_gap"]) <= 1e-10

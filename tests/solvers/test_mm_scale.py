@@ -11,6 +11,7 @@ from convexterrain.solvers import MM, solve
 from convexterrain.solvers import mm as mm_module
 from convexterrain.tral import TRALProblem
 from convexterrain.verification import certify_u_step, certify_v_step
+from convexterrain.verification.budget import SolverBudget
 from convexterrain.verification.crosscheck import crosscheck_v_step
 
 LIMIT = mm_module.DENSE_MAX_UNKNOWNS
@@ -75,7 +76,7 @@ def test_no_mm_path_builds_a_dense_system_above_the_switch(wide, no_dense_above_
     ct.solve_v_step(X, Y, Z, U, sizes, lam1, lam2, solver="mm", tol=1e-3, max_iter=200)
     ct.solve_u_step(X, Y, res.V, sizes, lam2, solver="mm", tol=1e-3, max_iter=200)
     ct.representation_learning(X, Z, sizes, lam1, solver="mm", tol=1e-3, max_iter=200)
-    crosscheck_v_step(p, U, ("mm",), mm_time_limit=2.0)  # the verification cross-check's mm
+    crosscheck_v_step(p, U, ("mm",), budget=SolverBudget(2.0))  # the verification cross-check's mm
     assert no_dense_above_limit == []
 
 
