@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import provenance
 from ._io import atomic_write
 from .data.synthetic import make_tral_instance
 from .errors import DataError
@@ -547,20 +548,8 @@ def to_markdown(rows: list[Row], header: str) -> str:
 
 def manifest(quick: bool) -> dict:
     """Package versions, parameters, seed and git revision (when available) of a bench run."""
-    import importlib.metadata as md
-    import subprocess
-
-    versions = {}
-    for pkg in ("numpy", "scipy", "cvxpy", "clarabel", "scs", "skglm", "celer", "threadpoolctl"):
-        try:
-            versions[pkg] = md.version(pkg)
-        except md.PackageNotFoundError:
-            versions[pkg] = None
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).parent).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        rev = None
+    versions = provenance.versions(("numpy", "scipy", "cvxpy", "clarabel", "scs", "skglm", "celer", "threadpoolctl"))
+    rev = provenance.git_revision()
     return {"quick": quick, "seed": 0, "agree_rtol": AGREE_RTOL, "machine": machine(), "versions": versions,
             "git_revision": rev, "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 

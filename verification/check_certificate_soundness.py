@@ -17,9 +17,9 @@ import sys
 import numpy as np
 
 from convexterrain.errors import DataError
+from convexterrain.provenance import versions
 from convexterrain.tral.norms import ball_constrained_lstsq
 from convexterrain.verification import certify_representation, certify_u_step, certify_v_step
-from convexterrain.verification.cli_support import versions
 from convexterrain.verification.exact import (
     _frac,
     exact_lstsq,

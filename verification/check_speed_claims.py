@@ -24,12 +24,12 @@ import time
 import numpy as np
 
 from convexterrain.data.synthetic import make_tral_instance
+from convexterrain.provenance import versions
 from convexterrain.solvers import solve
 from convexterrain.solvers.mm import mm_u_update, mm_v_update
 from convexterrain.solvers.paper import paper_u_update, paper_v_update
 from convexterrain.timing import median_time
 from convexterrain.tral import TRALProblem
-from convexterrain.verification.cli_support import versions
 from convexterrain.verification.reports import write_json_atomic
 
 SIZES_561 = (90, 90, 59, 80, 48, 48, 48, 48, 30, 20)  # ten modalities, d = 561 (sizes illustrative)

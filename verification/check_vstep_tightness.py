@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from convexterrain.provenance import versions
 from convexterrain.repro import default_dataset
 from convexterrain.solvers import solve
 from convexterrain.solvers.conic_solve import CONIC_SOLVERS, DEFAULT_OPTIONS, solve_conic
@@ -32,7 +33,6 @@ from convexterrain.tral.conic import v_step_problem
 from convexterrain.tral.intercept import intercept_data
 from convexterrain.tral.stats import LeastSquaresData
 from convexterrain.verification.certificates import VStepCertifier
-from convexterrain.verification.cli_support import versions
 from convexterrain.verification.reports import write_json_atomic
 
 

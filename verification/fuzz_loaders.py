@@ -21,7 +21,7 @@ from collections import Counter
 from tqdm import tqdm
 
 from convexterrain.data.fuzz import TARGETS, check_loader, mutations, pickled_file
-from convexterrain.verification.cli_support import versions
+from convexterrain.provenance import versions
 from convexterrain.verification.reports import write_json_atomic
 
 

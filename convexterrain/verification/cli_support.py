@@ -7,15 +7,12 @@ holds the parts that would otherwise be copied five times.
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 from dataclasses import dataclass
-from importlib import metadata
-
-import numpy as np
 
 from ..data import TerrainDataset, load_dataset
 from ..data.synthetic import make_tral_instance
+from ..provenance import versions as versions  # the scripts' manifests (re-exported)
 
 # The default instance of every script: moderate size, half the modalities informative.
 DEFAULT_INSTANCE = {"n": 1000, "modality_sizes": (10, 10, 10, 10, 10, 10), "n_classes": 4, "n_controls": 2}
@@ -46,17 +43,6 @@ def load_instance(data: str | None, seed: int = 0, **overrides: object) -> Insta
         return Instance(load_dataset(data), {"kind": "file", "path": str(data)})
     kw = {**DEFAULT_INSTANCE, **overrides, "seed": seed}
     return Instance(make_tral_instance(**kw), {"kind": "make_tral_instance", **{k: v for k, v in kw.items()}})
-
-
-def versions() -> dict:
-    """Versions of Python, the package and its numerical dependencies."""
-    out = {"python": sys.version.split()[0], "platform": platform.platform(), "numpy": np.__version__}
-    for pkg in ("convexterrain", "scipy", "cvxpy", "clarabel", "scs", "osqp", "matplotlib"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = None
-    return out
 
 
 def progress_printer(quiet: bool):
