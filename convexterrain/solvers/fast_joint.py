@@ -36,23 +36,10 @@ import numpy as np
 
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
+from .fast_newton import BlockSums
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
-
-
-class _Blocks:
-    """Sums over the (modality, column) blocks and modality row blocks, vectorised."""
-
-    def __init__(self, sizes: tuple[int, ...]) -> None:
-        self.starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        self.rows = np.repeat(np.arange(len(sizes)), sizes)
-
-    def block(self, A: np.ndarray) -> np.ndarray:
-        return np.add.reduceat(A, self.starts, axis=0)
-
-    def expand(self, b: np.ndarray) -> np.ndarray:
-        return b[self.rows]
 
 
 def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
@@ -63,7 +50,7 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     ``NEWTON_MAX_ITER`` steps, or when no step decreases F. ``None`` when it cannot start
     (an A-norm kink, V = 0) or made no progress.
     """
-    mod_on = np.sqrt(_Blocks(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
+    mod_on = np.sqrt(BlockSums(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
     if not mod_on.any():
         return None
     G, Cz, Cy = data.gram, data.xtz, data.xty
@@ -79,7 +66,7 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         sizes = tuple(sizes[j] for j in np.flatnonzero(mod_on))
         factor = GramFactor(G)
         mod_on = np.ones(len(sizes), dtype=bool)
-    bl = _Blocks(sizes)
+    bl = BlockSums(sizes)
     free = bl.expand(np.sqrt(bl.block(V * V)) > 0)  # d × c: rows of the non-zero R-blocks
 
     def parts(X: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

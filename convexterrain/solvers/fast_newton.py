@@ -35,7 +35,7 @@ CG_MAX_ITER = 50
 NEWTON_MAX_ITER = 8
 
 
-class _Pattern:
+class BlockSums:
     """Block sums over (modality, class) blocks and modality row blocks, vectorised."""
 
     def __init__(self, sizes: tuple[int, ...]) -> None:
@@ -61,7 +61,7 @@ def _norm_curvature(rn: np.ndarray, an: np.ndarray, free: np.ndarray, lam1: floa
 def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
                   lam1: float, lam2: float, rtol: float) -> tuple[np.ndarray, Gap] | None:
     """Newton's method on the zero pattern of V (module docstring); (V, gap) or None."""
-    pat = _Pattern(sizes)
+    pat = BlockSums(sizes)
     G, M, B = df.G, df.M, df.B
     Minv = np.linalg.inv(M)
     rnorm = np.sqrt(pat.block(V * V))  # (m, c)

@@ -52,17 +52,6 @@ def test_joint_newton_reaches_a_certified_partial_optimum_on_the_pattern():
     assert certify_partial_problem(p, V, U, rtol=1e-8).ok  # the verification suite's own certificates
 
 
-def test_joint_newton_declines_a_kink_of_the_a_norm():
-    rng = np.random.default_rng(2)
-    X, Y = rng.standard_normal((30, 4)), rng.standard_normal((30, 1))
-    Z = np.eye(2)[np.arange(30) % 2]
-    U = np.array([[1.0], [0.0]])
-    V = rng.standard_normal((4, 2))
-    V[:2, 0] = 0.0  # modality 0: V^0 ≠ 0 but V^0 U = 0
-    data = LeastSquaresData.compressed(X, Y, Z)
-    assert joint_newton(data, GramFactor(data.gram), V, U, (2, 2), 0.1, 0.1, 1e-8) is None
-
-
 def test_backtracking_keeps_a_shortened_extrapolation_and_refuses_an_ascent():
     X, Y, Z, sizes = _instance()
     p = TRALProblem.from_arrays(X, Y, Z, sizes, 0.1, 0.1)

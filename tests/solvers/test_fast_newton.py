@@ -1,11 +1,13 @@
 """The pieces the fast V-step added for speed: the hoisted prox and the Newton polish."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import convexterrain as ct
 from convexterrain.solvers.fast_gap import GramFactor, v_step_gap
+from convexterrain.solvers.fast_joint import joint_newton
 from convexterrain.solvers.fast_newton import newton_polish
 from convexterrain.solvers.fast_prox import RPlusAProx
 from convexterrain.tral import TRALProblem
@@ -47,8 +49,9 @@ def test_newton_polish_reaches_the_v_step_minimum():
     assert p.objective(V, U) <= p.objective(Vc, U) + 1e-8 * p.objective(Vc, U)
 
 
-def test_newton_polish_declines_a_non_smooth_a_block():
-    """V^jU = 0 with V^j ≠ 0 is a kink of the A-norm: the polish must refuse, not guess."""
+@pytest.mark.parametrize("method", ["v-step polish", "joint"])
+def test_newton_declines_a_non_smooth_a_block(method):
+    """V^jU = 0 with V^j ≠ 0 is a kink of the A-norm: both Newton methods must refuse, not guess."""
     rng = np.random.default_rng(2)
     X, Y = rng.standard_normal((30, 4)), rng.standard_normal((30, 1))
     Z = np.eye(2)[np.arange(30) % 2]
@@ -56,4 +59,6 @@ def test_newton_polish_declines_a_non_smooth_a_block():
     V = rng.standard_normal((4, 2))
     V[:2, 0] = 0.0  # modality 0: V^0 ≠ 0 but V^0 U = 0
     data = LeastSquaresData.compressed(X, Y, Z)
-    assert newton_polish(VStepDatafit.from_data(data, U), GramFactor(data.gram), V, U, (2, 2), 0.1, 0.1, 1e-8) is None
+    first = VStepDatafit.from_data(data, U) if method == "v-step polish" else data
+    newton = newton_polish if method == "v-step polish" else joint_newton
+    assert newton(first, GramFactor(data.gram), V, U, (2, 2), 0.1, 0.1, 1e-8) is None
