@@ -36,7 +36,7 @@ import numpy as np
 
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
-from .fast_newton import BlockSums
+from .fast_newton import BlockSums, armijo
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
@@ -158,17 +158,12 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         slope = float(np.vdot(gV, dV) + np.vdot(gU, dU))
         if not slope < 0:
             break
-        GdV, t, accepted = G @ dV, 1.0, False
-        for _ in range(30):  # backtracking (Armijo) on the exact F
-            Xn, Wn, GXn = X + t * dV, W + t * dU, GX + t * GdV
-            fn = value(Xn, Wn, GXn)
-            if fn <= fx + 1e-4 * t * slope:
-                accepted = True
-                break
-            t *= 0.5
-        if not accepted:
+        # On the exact F: every accepted step is a decrease.
+        step = armijo((X, W, GX), (dV, dU, G @ dV), value, fx, slope)
+        if step is None:
             break
-        X, W, GX, fx, moved = Xn, Wn, GXn, fn, True
+        t, (X, W, GX), fx = step
+        moved = True
         # −slope/2 is the decrease the quadratic model predicts for the full step.
         if t == 1.0 and -0.5 * slope <= ftol:
             break

@@ -58,6 +58,25 @@ def _norm_curvature(rn: np.ndarray, an: np.ndarray, free: np.ndarray, lam1: floa
     return float(np.median(c)) if c.size else 1.0
 
 
+def armijo(base: tuple[np.ndarray, ...], direction: tuple[np.ndarray, ...], value, fx: float,
+           slope: float, halvings: int = 30) -> tuple[float, tuple[np.ndarray, ...], float] | None:
+    """Backtracking (Armijo) line search along ``direction`` from ``base`` (tuples of arrays
+    moved together): the first t = 1, 1/2, 1/4, ... with value(*point) ≤ fx + 1e-4·t·slope,
+    as (t, point, its value), or None.
+
+    ``slope`` is the directional derivative at t = 0 (negative for a descent direction).
+    Shared by the V-step polish here and the joint Newton step (:mod:`.fast_joint`).
+    """
+    t = 1.0
+    for _ in range(halvings):
+        point = tuple(b + t * d for b, d in zip(base, direction))
+        fn = value(*point)
+        if fn <= fx + 1e-4 * t * slope:
+            return t, point, fn
+        t *= 0.5
+    return None
+
+
 def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
                   lam1: float, lam2: float, rtol: float) -> tuple[np.ndarray, Gap] | None:
     """Newton's method on the zero pattern of V (module docstring); (V, gap) or None."""
@@ -138,17 +157,10 @@ def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.nda
         slope = float(np.vdot(grad, delta))
         if not slope < 0:
             break
-        Gd, t, accepted = G @ delta, 1.0, False
-        for _ in range(30):  # backtracking (Armijo) on f
-            Xn, GXn = X + t * delta, GX + t * Gd
-            fn = value(Xn, GXn)
-            if fn <= fx + 1e-4 * t * slope:
-                accepted = True
-                break
-            t *= 0.5
-        if not accepted:
+        step = armijo((X, GX), (delta, G @ delta), value, fx, slope)
+        if step is None:
             break
-        X, GX, fx = Xn, GXn, fn
+        _, (X, GX), fx = step
         gap = v_step_gap(df, factor, X, U, sizes, lam1, lam2, GV=GX)
         if gap.relative <= rtol:
             break
