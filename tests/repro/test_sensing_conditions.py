@@ -22,6 +22,13 @@ TINY = {"runs_per_terrain": 1, "width": 64, "height": 64, "n_instances": 4, "pro
 # was before SensingConditions existed (commit d82ff71), with these exact numpy / OpenCV versions
 # on x86_64 (floating point of other builds may differ in the last bit).
 BEFORE = ("ca5e49d79ccbc0bf0de1e564920455f402a439db8b8bd264de6cbc4b1279797a", "2.4.6", "4.14.0")
+# For other builds, where the last bits may differ: X projected on a fixed direction, Σ|X| and Y,
+# recorded from the same data on the build above (where the digest test proves it equals the
+# data before the parameters), compared to 1e-8 relative.
+BEFORE_X_PROJECTED = (-10.402157601365683, -8.382533921880185, -8.128762537034323, -4.895681661954186)
+BEFORE_ABS_X = 333.3174026307962
+BEFORE_Y = (1.2409810894565079, -0.014213465868466535, 1.5060418258333477, -0.03687824957518011,
+            0.28748281774319806, 0.0012308873453864924, 0.6956262384078427, 0.06270339559230187)
 
 
 def _digest(ds):
@@ -42,11 +49,16 @@ def test_default_conditions_give_the_same_bytes(tiny_default):
     assert "conditions" not in tiny_default.meta
 
 
-def test_default_dataset_is_bit_identical_to_before_the_parameters(tiny_default):
+def test_default_dataset_is_the_one_before_the_parameters(tiny_default):
     digest, np_version, cv_version = BEFORE
-    if (np.__version__, cv2.__version__, platform.machine()) != (np_version, cv_version, "x86_64"):
-        pytest.skip("reference digest recorded with other numpy / OpenCV versions or another architecture")
-    assert _digest(tiny_default) == digest
+    if (np.__version__, cv2.__version__, platform.machine()) == (np_version, cv_version, "x86_64"):
+        assert _digest(tiny_default) == digest  # bit for bit on the build the digest was recorded with
+    X = tiny_default.X
+    direction = np.random.default_rng(0).standard_normal(X.shape[1])
+    np.testing.assert_allclose(X @ direction, BEFORE_X_PROJECTED, rtol=1e-8)
+    np.testing.assert_allclose(np.abs(X).sum(), BEFORE_ABS_X, rtol=1e-8)
+    np.testing.assert_allclose(tiny_default.Y.ravel(), BEFORE_Y, rtol=1e-8)
+    assert tiny_default.terrain.tolist() == [0, 0, 1, 1] and tiny_default.run_ids.tolist() == [0, 0, 1, 1]
 
 
 @pytest.fixture(scope="module")
