@@ -140,7 +140,9 @@ def full_instances(draw):
 
 
 def _zero_blocks(norms: np.ndarray, scale: float) -> np.ndarray:
-    return norms <= 1e-6 * max(scale, 1e-3)
+    # Zero to an interior-point solver's accuracy: Clarabel's zeros at its default tolerances are
+    # ~1e-9 (one draw: 1.4e-9 where fast's V is exactly 0), so the scale is floored at 1.
+    return norms <= 1e-6 * max(scale, 1.0)
 
 
 @settings(deadline=None, max_examples=FULL_EXAMPLES,
