@@ -31,6 +31,7 @@ from ._validation import (
 )
 from .errors import DataError
 from .solvers import Fast, Solver, SolverResult, make_solver
+from .solvers.fast import path_entry
 from .solvers.fast_vstep import VStepState
 from .tral.existence import Existence, existence_certificate
 from .tral.intercept import INTERCEPT_MODES, intercept_data, with_bias
@@ -251,6 +252,9 @@ class TRAL(BaseEstimator):
             check_lambdas(lam1, lam2)
             problem = TRALProblem(base.data, base.modality_sizes, lam1, lam2)
             warm = (results[-1].V, results[-1].U) if results else self._start()
+            if isinstance(solver, Fast) and all(x is None for x in warm):
+                # The first point is entered from (0, 0), the exact solution above the grid (fast.path_entry).
+                warm = path_entry(problem, solver.state)
             results.append(solver.solve(problem, *warm))
         self.lam1, self.lam2 = pairs[-1]
         self._set_fitted(results[-1], problem)

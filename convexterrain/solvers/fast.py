@@ -199,6 +199,27 @@ def _start(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndar
     return V, U
 
 
+def path_entry(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.ndarray]:
+    """Where a λ path enters its first point: one exact V-step from (0, 0), then Algorithm 1 step 2.
+
+    (0, 0) is the exact partial optimum of Eq. (4) for λ1 ≥ λ_max of :mod:`convexterrain.tral.thresholds`
+    (the V-step's zero condition at U = 0; F does not depend on U at V = 0), so the path starts
+    there, above its grid. At U = 0 the A-norm term vanishes and the V-step is Eq. (3) at the
+    first λ1, solved by exact BCD (relative gap 1e-3: a start, not a result); U then solves
+    the least-squares U-step of Algorithm 1 step 2, H⁺VᵀXᵀY with H = VᵀGV (as :func:`_start`).
+
+    Why: from Algorithm 1's unpenalised start (:func:`_start`) nothing is zero, and the first point
+    of the bench's path (λ_max/20, 6 of 10 modalities zero) took 7 alternations and 0.22 s to find
+    its zeros; from here it takes 6 alternations and 0.13 s (medians of three in one process), at
+    the same certified F to 10 digits.
+    """
+    data = problem.data
+    V = representation_step(data, problem.modality_sizes, problem.lam1, rtol=1e-3, state=state).x
+    H = V.T @ (data.gram @ V)
+    U = np.linalg.lstsq(H, V.T @ data.xty, rcond=1e-10)[0]
+    return V, U
+
+
 class Fast(Solver):
     """Alternate certified V- and U-steps until (V, U) is a certified partial optimum.
 
@@ -394,6 +415,6 @@ def solve(problem: TRALProblem, *, V0: np.ndarray | None = None, U0: np.ndarray 
 
 
 __all__ = [
-    "DEFAULT_TOL", "Fast", "UStepDatafit", "VStepDatafit", "VStepState", "representation_step", "solve", "u_step",
-    "u_step_gap", "v_step", "v_step_gap",
+    "DEFAULT_TOL", "Fast", "UStepDatafit", "VStepDatafit", "VStepState", "path_entry", "representation_step", "solve",
+    "u_step", "u_step_gap", "v_step", "v_step_gap",
 ]
