@@ -31,8 +31,8 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from functools import partial
+from dataclasses import dataclass, field
+from functools import cached_property, partial
 
 import numpy as np
 import scipy.linalg
@@ -49,6 +49,8 @@ from .fast_prox import RPlusAProx
 
 ANDERSON_K = 5
 GAP_EVERY = 5
+# Newton polishes of one BCD gap check, each after the violating zero blocks entered (_polish_rounds).
+POLISH_ROUNDS = 3
 
 
 @dataclass
@@ -57,7 +59,7 @@ class VStepState:
 
     factor: GramFactor
     block_eigs: list[tuple[np.ndarray, np.ndarray]]
-    gram_lmax: float
+    gram: np.ndarray = field(repr=False)
     Gam: np.ndarray | None = None
 
     @classmethod
@@ -66,9 +68,15 @@ class VStepState:
         for g in modality_slices(sizes):
             w, Q = np.linalg.eigh(G[g, g])
             eigs.append((np.maximum(w, 0.0), Q))
-        # λ_max(G) once per fit: the V-step's Lipschitz constant is 2 λ_max(G) λ_max(M) and
-        # only M changes between outer iterations (an eigvalsh of G each time was ~8 % of a fit).
-        return cls(GramFactor(G), eigs, _lambda_max(G))
+        return cls(GramFactor(G), eigs, G)
+
+    @cached_property
+    def gram_lmax(self) -> float:
+        """λ_max(G), once per fit and on first use: the V-step's Lipschitz constant is
+        2 λ_max(G) λ_max(M) and only M changes between outer iterations (an eigvalsh of G each
+        time was ~8 % of a fit). Only FISTA needs it: BCD (Eq. 3) never computes it, which
+        saved its Lanczos run, ~5 % of Eq. (3) at the bench's n = 4000, d = 528."""
+        return _lambda_max(self.gram)
 
 
 def _lambda_max(G: np.ndarray) -> float:
@@ -210,22 +218,61 @@ def _bcd(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0):
             stable = last_support is not None and np.array_equal(support, last_support)
             last_support = support
             if diag_m and stable:
-                V_pol = _newton_polish(df, V, sizes, lam1)
-                if V_pol is not None:
-                    GV_pol = G @ V_pol
-                    gap_pol = v_step_gap(df, state.factor, V_pol, U, sizes, lam1, lam2, GV=GV_pol)
-                    if gap_pol.gap < gap.gap:
-                        V, GV, gap, hist = V_pol, GV_pol, gap_pol, [V_pol.copy()]
-                        if gap.relative <= rtol:
-                            return V, gap, epoch
+                V_pol, GV_pol, gap_pol = _polish_rounds(df, state, V, GV, gap, sizes, lam1, lam2, U, mdiag, rtol)
+                if V_pol is not V:
+                    V, GV, gap, hist = V_pol, GV_pol, gap_pol, [V_pol.copy()]
+                    if gap.relative <= rtol:
+                        return V, gap, epoch
         if time_limit is not None and time.perf_counter() - t0 >= time_limit:
             break
     gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
     return V, gap, epoch
 
 
+def _polish_rounds(df, state, V, GV, gap, sizes, lam1, lam2, U, mdiag, rtol):
+    """Newton on the support of V (:func:`_newton_polish`), then the zero blocks that violate
+    their zero condition enter by one exact block update each and Newton runs again: a working
+    set grown from the support, as celer's. Returns the point of smallest gap, (V, GV, gap) as
+    given when no round lowered it, after at most ``POLISH_ROUNDS`` rounds.
+
+    Why: Newton keeps zero blocks at zero, so when a block enters late (on Eq. (3) at the bench's
+    n = 4000, d = 528, one block of 64 entered after the first polish) BCD had to run five more
+    epochs to a second stable support check before the next polish. The zero condition of a
+    block b = (j, i) of column i is 2‖B_b − M_ii (GV)_b‖ ≤ λ1, a by-product of GV.
+    """
+    G, B = df.G, df.B
+    best, columns = (V, GV, gap), None
+    for _ in range(POLISH_ROUNDS):
+        # After the first round only the columns where a block entered are off their optimum.
+        V_pol = _newton_polish(df, V, sizes, lam1, columns=columns)
+        if V_pol is None:
+            break
+        GV_pol = G @ V_pol
+        gap_pol = v_step_gap(df, state.factor, V_pol, U, sizes, lam1, lam2, GV=GV_pol)
+        if not gap_pol.gap < best[2].gap:
+            break
+        best = (V_pol, GV_pol, gap_pol)
+        if gap_pol.relative <= rtol:
+            break
+        V, GV, columns = V_pol.copy(), GV_pol.copy(), np.zeros(V.shape[1], dtype=bool)
+        for j, g in enumerate(modality_slices(sizes)):
+            zero = ~V[g].any(axis=0)
+            R = B[g] - GV[g] * mdiag
+            enter = zero & (2.0 * np.sqrt((R * R).sum(axis=0)) > lam1)
+            if not enter.any():
+                continue
+            w, Q = state.block_eigs[j]
+            x = Q @ block_minimize(w, Q.T @ R[:, enter], mdiag[enter], lam1)
+            V[g, enter] = x
+            GV[:, enter] += G[:, g] @ x
+            columns |= enter
+        if not columns.any():
+            break
+    return best
+
+
 def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1: float,
-                   max_newton: int = 30) -> np.ndarray | None:
+                   max_newton: int = 30, columns: np.ndarray | None = None) -> np.ndarray | None:
     """Newton's method on the support of V, column by column (M diagonal), or None.
 
     On the set where the non-zero blocks of a column stay non-zero, Eq. (3)'s column
@@ -234,11 +281,12 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
     Newton steps reach the minimum on it to rounding, instead of the hundreds of epochs
     BCD needs on correlated modalities. Zero blocks stay exactly zero; whether the
     support was right is decided by the duality gap afterwards, not assumed.
+    ``columns`` (default all): the columns to polish; the others are returned as given.
     """
     G, B = df.G, df.B
     slices = modality_slices(sizes)
     out = V.copy()
-    for i in range(V.shape[1]):
+    for i in range(V.shape[1]) if columns is None else np.flatnonzero(columns):
         a = df.M[i, i]
         blocks = [g for g in slices if np.any(V[g, i])]
         if not blocks:
@@ -277,8 +325,11 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
             if not improved:
                 break
             # Stop once the Newton decrement is at rounding level: quadratic convergence
-            # makes this a handful of steps from where BCD hands over.
-            done = float(grad @ step) <= 1e-15 * max(1.0, abs(fv))
+            # makes this a handful of steps from where BCD hands over. A full step whose
+            # decrement δ is below 1e-10 |f| leaves about δ² (below rounding): on the bench's
+            # Eq. (3) the next step's δ was 1e-17 to 1e-25, a Cholesky for nothing.
+            decrement = float(grad @ step)
+            done = decrement <= 1e-15 * max(1.0, abs(fv)) or (tstep == 1.0 and decrement <= 1e-10 * max(1.0, abs(fv)))
             v, fv = v_new, f_new
             if done:
                 break
