@@ -366,6 +366,13 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
     optimum is approached and no solver can certify one, so such λ say nothing about speed.
     Eq. (4) is not convex, so a warm and a cold fit may stop at different partial optima:
     both objectives are reported, each certified by its own gaps.
+
+    "One cold fit", the denominator of the issue's target "a path of 20 values: at most 4×
+    one cold fit", is the cold fit at the grid's smallest λ: the densest solution, the
+    point a path is usually said to cost "about one fit" of, and on this instance also the
+    cheapest cold fit of the grid, so the strictest reading. Its time is the median of three
+    ``TRAL.fit`` calls, each with the data preparation the path also does once. The mean
+    of the 20 cold fits is reported beside it (the note of the "cold fits" row).
     """
     X, Y, Z, sizes = _tral_instance(n, width)
     lmax = lambda_max(X, Z, sizes)
@@ -381,7 +388,7 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExistenceWarning)  # counted in the note instead
-        # The denominator of the row: the median of three cold fits (a second or less each).
+        # The denominator of the row (docstring): the median of three cold fits at the smallest λ.
         t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, terrain, sizes), 3)
         t_path, res_path, peak_p = _measure(path, 1)
         t_cold, res_cold, peak_c = _measure(cold, 1)
@@ -392,8 +399,8 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
          f"certified {sum(r.converged for r in res_path)}/{n_lams}; (F_path − F_cold)/F from {min(rel):.1e} to "
          f"{max(rel):.1e} (lower is better for the path); F_path at the last λ {res_path[-1].objective:.10g}"),
         (f"{n_lams} cold fits", t_cold, float("nan"), peak_c,
-         f"certified {sum(r.converged for r in res_cold)}/{n_lams}; "
-         f"F_cold at the last λ {res_cold[-1].objective:.10g}"),
+         f"certified {sum(r.converged for r in res_cold)}/{n_lams}; mean {t_cold / n_lams:.3g} s per fit, the path "
+         f"{t_path / (t_cold / n_lams):.3g}× that mean; F_cold at the last λ {res_cold[-1].objective:.10g}"),
     ]
     return _finish(f"λ path, n = {n}, d = {10 * width}, λ1 = λ2 from λ_max/20 to λ_max/200", entries,
                    "one cold fit (smallest λ)")
