@@ -105,3 +105,55 @@ def test_chunked_statistics_refuse_bad_batches():
     stats = SufficientStatistics(3, 2, 1)
     with pytest.raises(ct.DataError):
         stats.update(np.ones((4, 2)), np.ones(4), np.ones((4, 2)))
+
+
+@pytest.mark.filterwarnings("ignore::convexterrain.estimators.ExistenceWarning")
+def test_path_entry_is_the_exact_eq3_step_from_zero(inst):
+    """fast.path_entry: (0, 0) above λ_max; below, the zeros of Eq. (3) at λ1 and the
+    least-squares U of Algorithm 1 step 2 for that V; the path's first point entered there
+    is certified at the F of a cold fit."""
+    X, Y, Z, sizes = inst
+    lmax = ct.lambda_max(X, Z, sizes)
+    p_above = TRALProblem.from_arrays(X, Y, Z, sizes, 1.01 * lmax, 0.5 * lmax)
+    state = fast.VStepState.build(p_above.data.gram, sizes)
+    V, U = fast.path_entry(p_above, state)
+    assert not np.any(V) and not np.any(U)
+    lam = 0.3 * lmax
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam, lam)
+    V, U = fast.path_entry(p, state)
+    V_eq3 = fast.representation_step(p.data, sizes, lam, rtol=1e-12).x
+    assert np.array_equal(p.r_norm.block_norms(V) == 0, p.r_norm.block_norms(V_eq3) == 0)
+    assert np.any(V) and not np.all(V)
+    np.testing.assert_allclose(V.T @ p.data.gram @ V @ U, V.T @ p.data.xty, rtol=1e-8, atol=1e-8)
+    first = ct.TRAL(solver="fast", tol=1e-9, fit_intercept=False).path(X, Y, Z.argmax(1), sizes, [(lam, lam)])[0]
+    cold = solve(p, "fast", tol=1e-9)
+    assert first.converged and first.certificate["relative_v_step_gap"] <= 1e-9
+    assert first.objective == pytest.approx(cold.objective, rel=1e-8)
+
+
+def test_bcd_polish_rounds_let_a_missing_block_enter(monkeypatch):
+    """The working-set rounds of the Eq. (3) BCD (fast_vstep._polish_rounds): from the exact
+    solution with one non-zero block set to zero, Newton alone keeps it zero and cannot
+    certify; the rounds let it enter and reach the optimum."""
+    from convexterrain.solvers import fast_vstep
+    from convexterrain.tral.datafit import VStepDatafit
+
+    ds = make_tral_instance(n=200, modality_sizes=(6, 5, 4, 3), n_classes=3, n_informative=3, seed=1)
+    sizes = ds.modality_sizes
+    data = LeastSquaresData.raw(ds.X, np.zeros((200, 1)), ds.Z)
+    lam = 0.05 * ct.lambda_max(ds.X, ds.Z, sizes)
+    V_opt = fast.representation_step(data, sizes, lam, rtol=1e-13).x
+    df = VStepDatafit.from_data(data, None)
+    state = fast.VStepState.build(df.G, sizes)
+    V = V_opt.copy()
+    V[:6, 0] = 0.0  # block (modality 0, class 0): non-zero at the optimum
+    assert np.any(V_opt[:6, 0])
+    GV = df.G @ V
+    gap = fast.v_step_gap(df, state.factor, V, None, sizes, lam, 0.0, GV=GV)
+    mdiag = np.ones(V.shape[1])
+    Vr, _, gap_r = fast_vstep._polish_rounds(df, state, V, GV, gap, sizes, lam, 0.0, None, mdiag, 1e-10)
+    assert gap_r.relative <= 1e-10 and np.any(Vr[:6, 0])
+    np.testing.assert_allclose(Vr, V_opt, rtol=1e-6, atol=1e-8)
+    monkeypatch.setattr(fast_vstep, "POLISH_ROUNDS", 1)
+    V1, _, gap_1 = fast_vstep._polish_rounds(df, state, V, GV, gap, sizes, lam, 0.0, None, mdiag, 1e-10)
+    assert gap_1.relative > 1e-10 and not np.any(V1[:6, 0])
