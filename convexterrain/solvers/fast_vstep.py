@@ -13,7 +13,10 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   blocks (HOG, LBP) cost no more than well conditioned ones, and zero blocks are exact.
   When M = I (Eq. 3) the c columns are independent and are updated together. Every few
   epochs the last iterates are Anderson-extrapolated (kept only when F decreases), as
-  skglm does for its working-set BCD.
+  skglm does for its working-set BCD. Once the support is the same at two gap checks,
+  Newton's method on it, column by column, in rounds between which the zero blocks that
+  violate their zero condition enter (:func:`_polish_rounds`, a working set grown from the
+  support).
 * λ2 > 0. The A-norm couples the c columns of a modality block and its prox in V-space
   has no closed form for general U, so BCD over (j, i) blocks would not be valid.
   Accelerated proximal gradient (FISTA with function-value restart) on the whole V is
