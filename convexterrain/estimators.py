@@ -236,7 +236,9 @@ class TRAL(BaseEstimator):
         at the previous solution, on data compressed once.
 
         With ``solver="fast"`` the factorisation of G is computed once for the whole path
-        and every result carries its duality-gap ``certificate``. Order the grid from large
+        and every result carries its duality-gap ``certificate``; without a start given in
+        ``solver_options``, the first point is entered from (0, 0), the exact solution above
+        the grid (:func:`~convexterrain.solvers.fast.path_entry`). Order the grid from large
         to small λ (the usual path direction: solutions grow from zero). The estimator ends
         fitted at the last point; every point's full result is returned.
         """
