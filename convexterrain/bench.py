@@ -371,8 +371,9 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
     one cold fit", is the cold fit at the grid's smallest λ: the densest solution, the
     point a path is usually said to cost "about one fit" of, and on this instance also the
     cheapest cold fit of the grid, so the strictest reading. Its time is the median of three
-    ``TRAL.fit`` calls, each with the data preparation the path also does once. The mean
-    of the 20 cold fits is reported beside it (the note of the "cold fits" row).
+    ``TRAL.fit`` calls, each with the data preparation the path also does once, and the path's
+    the median of three paths. The mean of the 20 cold fits is reported beside it (the note
+    of the "cold fits" row).
     """
     X, Y, Z, sizes = _tral_instance(n, width)
     lmax = lambda_max(X, Z, sizes)
@@ -390,7 +391,7 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
         warnings.simplefilter("ignore", ExistenceWarning)  # counted in the note instead
         # The denominator of the row (docstring): the median of three cold fits at the smallest λ.
         t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, terrain, sizes), 3)
-        t_path, res_path, peak_p = _measure(path, 1)
+        t_path, res_path, peak_p = _measure(path, 3)  # the median of three, as its denominator
         t_cold, res_cold, peak_c = _measure(cold, 1)
     rel = [(a.objective - b.objective) / max(1.0, abs(b.objective)) for a, b in zip(res_path, res_cold)]
     entries = [
