@@ -209,9 +209,9 @@ def path_entry(problem: TRALProblem, state: VStepState) -> tuple[np.ndarray, np.
     the least-squares U-step of Algorithm 1 step 2, H⁺VᵀXᵀY with H = VᵀGV (as :func:`_start`).
 
     Why: from Algorithm 1's unpenalised start (:func:`_start`) nothing is zero, and the first point
-    of the bench's path (λ_max/20, 6 of 10 modalities zero) took 7 alternations and 0.22 s to find
-    its zeros; from here it takes 6 alternations and 0.13 s (medians of three in one process), at
-    the same certified F to 10 digits.
+    of the bench's path (λ_max/20, 6 of 10 modalities zero) took 7 alternations and 0.22–0.34 s to
+    find its zeros; from here 6 alternations and 0.13–0.18 s (repeated runs in one process), at the
+    same certified F to 10 digits.
     """
     data = problem.data
     V = representation_step(data, problem.modality_sizes, problem.lam1, rtol=1e-3, state=state).x
