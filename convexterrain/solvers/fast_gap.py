@@ -53,6 +53,7 @@ class GramFactor:
     def __init__(self, G: np.ndarray) -> None:
         self.chol = None
         self.basis = None
+        self._G, self._eig = G, None
         try:
             L, low = scipy.linalg.cho_factor(G, lower=True, check_finite=False)
             piv = np.abs(np.diag(L))
@@ -69,6 +70,14 @@ class GramFactor:
     @property
     def singular(self) -> bool:
         return self.chol is None
+
+    @property
+    def eig(self) -> tuple[np.ndarray, np.ndarray]:
+        """(max(w, 0), Q) with G = Q diag(w) Qᵀ (held when G is singular, else computed once)."""
+        if getattr(self, "_eig", None) is None:
+            w, Q = np.linalg.eigh(0.5 * (self._G + self._G.T))
+            self._eig = (np.maximum(w, 0.0), Q)
+        return self._eig
 
     def solve(self, E: np.ndarray) -> np.ndarray:
         """G⁻¹E, or G⁺E for E in the range of G."""

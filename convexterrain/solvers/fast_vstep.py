@@ -43,6 +43,7 @@ from ..tral.datafit import VStepDatafit
 from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.prox import block_minimize, prox_a_rotated
+from .fast_admm import admm_v_step
 from .fast_gap import Gap, GramFactor, v_step_gap
 from .fast_newton import newton_polish
 from .fast_prox import RPlusAProx
@@ -59,6 +60,7 @@ class VStepState:
     block_eigs: list[tuple[np.ndarray, np.ndarray]]
     gram_lmax: float
     Gam: np.ndarray | None = None
+    admm: tuple[float, np.ndarray, np.ndarray] | None = None  # (ρ, Λ1, Λ2) of the last ADMM V-step
 
     @classmethod
     def build(cls, G: np.ndarray, sizes: tuple[int, ...]) -> VStepState:
@@ -134,6 +136,8 @@ def solve_v_step(
                           "normal-equations")
     if U is None or lam2 == 0:
         run, method = _bcd, "bcd"
+    elif state.factor.singular:
+        run, method = partial(_admm, polish=polish), "admm"
     else:
         run, method = partial(_fista, polish=polish), "fista"
     V, gap, n_iter = run(df, state, sizes, lam1, lam2, U, V0.copy(), rtol, max_iter, time_limit, t0)
@@ -287,6 +291,14 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
         out[:, i] = 0.0
         out[idx, i] = v
     return out
+
+
+def _admm(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):
+    """ADMM in the eigenbasis of a singular G (:mod:`.fast_admm` says why not FISTA there)."""
+    X, gap, it, state.admm = admm_v_step(df, state.factor, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0,
+                                         warm=state.admm)
+    state.Gam = state.admm[0] * state.admm[2]
+    return X, gap, it
 
 
 def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):
