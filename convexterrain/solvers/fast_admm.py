@@ -49,6 +49,7 @@ import numpy as np
 
 from ..tral.datafit import VStepDatafit
 from .fast_gap import Gap, GramFactor, v_step_gap
+from .fast_newton import newton_polish
 
 GAP_EVERY = 25
 # Residual balancing (Boyd et al. 2011, §3.4.1).
@@ -95,7 +96,7 @@ def initial_rho(V: np.ndarray, U: np.ndarray, blocks: _Blocks, lam1: float, lam2
 def admm_v_step(
     df: VStepDatafit, factor: GramFactor, sizes: tuple[int, ...], lam1: float, lam2: float, U: np.ndarray,
     V0: np.ndarray, rtol: float, max_iter: int, time_limit: float | None, t0: float,
-    warm: tuple[float, np.ndarray, np.ndarray] | None = None,
+    warm: tuple[float, np.ndarray, np.ndarray] | None = None, polish: bool = True,
 ) -> tuple[np.ndarray, Gap, int, tuple[float, np.ndarray, np.ndarray]]:
     """ADMM on the V-step (module docstring) to a relative gap ≤ ``rtol``.
 
@@ -127,6 +128,7 @@ def admm_v_step(
     W1 = V.copy() if use1 else None
     W2 = V @ U if use2 else None
     gap, it = Gap(float("inf"), float("nan")), 0
+    last_pattern, tried = None, False
     for it in range(1, max_iter + 1):
         rhs = QtB2P.copy()
         if use1:
@@ -147,6 +149,17 @@ def admm_v_step(
             gap = v_step_gap(df, factor, X, U, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
             if gap.relative <= rtol:
                 break
+            # ADMM's tail is linear at best; once the zero pattern has settled, Newton on it
+            # (:mod:`.fast_newton`) usually certifies in a few steps. Tried once per pattern and
+            # returned only when it certifies: ADMM's own state goes on otherwise.
+            pattern = X != 0
+            if not np.array_equal(pattern, last_pattern):
+                last_pattern, tried = pattern, False
+            elif polish and not tried:
+                tried = True
+                polished = newton_polish(df, factor, X, U, sizes, lam1, lam2, rtol)
+                if polished is not None and polished[1].relative <= rtol:
+                    return polished[0], polished[1], it, (rho, L1, L2)
         if it % BALANCE_EVERY == 0:
             r_pri = (np.sum((V - W1) ** 2) if use1 else 0.0) + (np.sum((VU - W2) ** 2) if use2 else 0.0)
             dual = (W1 - W1_old if use1 else 0.0) + ((W2 - W2_old) @ U.T if use2 else 0.0)

@@ -296,7 +296,7 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
 def _admm(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):
     """ADMM in the eigenbasis of a singular G (:mod:`.fast_admm` says why not FISTA there)."""
     X, gap, it, state.admm = admm_v_step(df, state.factor, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0,
-                                         warm=state.admm)
+                                         warm=state.admm, polish=polish)
     state.Gam = state.admm[0] * state.admm[2]
     return X, gap, it
 

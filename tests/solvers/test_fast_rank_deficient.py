@@ -30,6 +30,14 @@ FULL_EXAMPLES = int(os.environ.get("CONVEXTERRAIN_FULL_EXAMPLES", "8"))
 TIGHT = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
 
 
+@pytest.fixture(scope="module")
+def small_sim():
+    """One simulated run per terrain, 40 instances of 96 × 72 frames, through the feature pipeline."""
+    from convexterrain import repro
+
+    return repro.simulate_dataset(runs_per_terrain=1, seed=5, n_instances=40, progress=False, width=96, height=72)
+
+
 def histogram_instance(seed: int, n: int = 12, hist: tuple[int, ...] = (6, 5), d_f: int = 4, c: int = 3, r: int = 2):
     """X = [two histograms (rows sum to 1), 4 features and a copy of the first]: rank ≤ d − 2,
     and TRAL's constant feature adds a third exactly flat direction."""
@@ -77,7 +85,8 @@ def rank_deficient(draw):
 
 
 @settings(deadline=None, max_examples=10, suppress_health_check=[HealthCheck.too_slow])
-@given(rank_deficient(), st.sampled_from([(1.0, 0.0), (1.0, 1.0), (0.3, 2.0)]), st.sampled_from([0.05, 0.3]))
+@given(rank_deficient(), st.sampled_from([(1.0, 0.0), (1.0, 1.0), (0.3, 2.0), (0.0, 1.0)]),
+       st.sampled_from([0.05, 0.3]))
 def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
     """On singular G: the fast V-step certifies 1e-8 at Clarabel's objective, and its gap at
     perturbed points is never below their true suboptimality (measured against the best of
@@ -102,6 +111,61 @@ def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
         V = own.x + t * rng.standard_normal(own.x.shape)
         gap = fast.v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
         assert gap.gap >= p.objective(V, U) - f_ref - 1e-9 * max(1.0, f_ref)
+
+
+def loud_histogram_instance(seed: int):
+    """The histogram design with the constant feature and one feature 300× louder than the
+    rest: λ_max(G) is large while the histograms' flat directions stay flat, the shape of the
+    simulated dataset's G (docs/mathematics.md §11), at n = 60, d = 20."""
+    X, Y, labels, sizes = histogram_instance(seed, n=60, hist=(8, 6), d_f=4)
+    X = np.hstack([X, np.ones((X.shape[0], 1))])
+    X[:, -2] *= 300.0
+    return X, Y, np.eye(3)[labels], (*sizes, 1)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("mix", [(0.1, 0.1), (0.0, 0.2)])
+def test_v_step_on_singular_g_is_admm_and_reaches_clarabel(seed, mix):
+    """On a singular, badly scaled G the λ2 > 0 V-step is ADMM in G's eigenbasis (solvers/fast_admm.py)
+    and certifies 1e-8 at Clarabel's objective. FISTA, which ran here before, stopped at its
+    10 000 iterations for λ1 = 0 (relative gaps 6.7e-4, 4.8e-3, 1.3e-2 on the three seeds, F up
+    to 1.3 % above Clarabel's), because a step of 1/L cannot move along a near-flat direction."""
+    X, Y, Z, sizes = loud_histogram_instance(seed)
+    U = np.random.default_rng(seed).standard_normal((3, 2))
+    lmax = ct.lambda_max(X, Z, sizes)
+    lam1, lam2 = mix[0] * lmax, mix[1] * lmax
+    data = LeastSquaresData.compressed(X, Y, Z)
+    own = fast.v_step(data, sizes, lam1, lam2, U, rtol=1e-8)
+    assert own.method == "admm" and own.gap.relative <= 1e-8
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam1, lam2)
+    Vc = ct.solve_v_step(X, Y, Z, U, sizes, lam1, lam2, solver="clarabel")
+    F, Fc = p.objective(own.x, U), p.objective(Vc, U)
+    assert F <= Fc + 1e-8 * Fc
+    assert Fc - F <= 1e-8 * Fc + own.gap.gap  # Clarabel's point is no better than the certificate allows
+    if lam1 == 0:
+        # A modality that Clarabel's V^jU leaves at zero is zero in fast's V^jU to the rounding of
+        # the product (V is large here: with λ1 = 0 nothing penalises V^j off range(U)).
+        an, anc = p.a_norm.block_norms(own.x, U), p.a_norm.block_norms(Vc, U)
+        assert np.all(an[anc <= 1e-7 * anc.max()] <= 1e-12 * np.linalg.norm(own.x) * np.linalg.norm(U, 2))
+
+
+def test_tral_fast_on_a_small_simulated_dataset(small_sim):
+    """The simulated features (d = 561 > n = 40, histograms, the bias column): fast certifies the
+    paper's λ and its point is a partial optimum by Clarabel's block steps too. Measured: 1.4 s and
+    F = 2.75528236; mm took 116.5 s to 2.755282654, the earlier fast (FISTA V-step) 37.4 s."""
+    ds = small_sim
+    model = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast").fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    res = model.result_
+    assert res.converged, res.status
+    assert max(res.certificate["relative_v_step_gap"], res.certificate["relative_u_step_gap"]) <= 1e-6
+    X, Y, Z = model.problem_arrays(ds.X, ds.Y, ds.terrain)
+    V, U, sizes = model.problem_solution()
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, 0.1, 0.1)
+    F = p.objective(V, U)
+    assert abs(F - res.objective) <= 1e-9 * F
+    Vc = ct.solve_v_step(X, Y, Z, U, sizes, 0.1, 0.1, solver="clarabel")
+    Uc = ct.solve_u_step(X, Y, V, sizes, 0.1, solver="clarabel")
+    assert F <= p.objective(Vc, U) + 1e-6 * F and F <= p.objective(V, Uc) + 1e-6 * F
 
 
 # ------------------------------------------------------------------ the full problem, Eq. (4)
