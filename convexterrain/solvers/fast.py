@@ -7,7 +7,8 @@ first-order method that produces exact zeros and stops on a duality gap:
 * V-step (and Eq. 3): exact block coordinate descent with Anderson extrapolation when
   λ2 = 0; when λ2 > 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A
   until the zero pattern settles, then Newton's method on that pattern
-  (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why);
+  (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why); on a singular G, ADMM in
+  the eigenbasis of G, exact along its flat directions (:mod:`.fast_admm`);
 * U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`);
 * between them, a line-searched Anderson extrapolation of (V, U) and, once the zero
   pattern has settled, Newton steps on the joint problem in (V, U) (:mod:`.fast_joint`).

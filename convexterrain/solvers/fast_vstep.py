@@ -26,6 +26,9 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   the zero pattern is the same at two gap checks, Newton's method on that pattern
   (:mod:`.fast_newton`) is tried once; its point is kept only when its gap is smaller.
   FISTA's rate is set by the condition number of G; Newton's is not.
+* λ2 > 0 and G singular: FISTA cannot move along G's flat directions (a step of 1/L moves a
+  direction of curvature g by g/L); ADMM in the eigenbasis of G (:mod:`.fast_admm`) solves
+  along them exactly.
 """
 
 from __future__ import annotations
