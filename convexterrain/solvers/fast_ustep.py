@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import SolverError
 from ..tral.datafit import UStepDatafit
 from ..tral.groups import group_sq_norms, modality_slices
+from .fast_admm import BALANCE_EVERY, BALANCE_FACTOR, BALANCE_RATIO
 from .fast_gap import Gap, u_step_gap
 from .fast_vstep import StepResult
 
@@ -55,13 +56,13 @@ def solve_u_step(
     # ρ balances the two quadratics of the U-update; the ratio of their scales is the
     # usual choice when no better one is known (ADMM converges for every ρ > 0).
     rho = max(float(np.trace(df.H)) / max(float(np.trace(VtV)), 1e-300), 1e-12)
-    K = 2.0 * df.H + rho * VtV
-    Kinv = np.linalg.pinv(K, rcond=1e-13, hermitian=True)
+    Kinv = np.linalg.pinv(2.0 * df.H + rho * VtV, rcond=1e-13, hermitian=True)
     U = U0.copy()
     W = Va @ U
     Lam = np.zeros_like(W)
     gap = Gap(float("inf"), float("nan"))
     Gam = np.zeros((V.shape[0], U.shape[1]))
+    W_old = W
     for it in range(1, max_iter + 1):
         U = Kinv @ (2.0 * df.b + rho * Va.T @ (W - Lam))
         VU = Va @ U
@@ -71,6 +72,19 @@ def solve_u_step(
         with np.errstate(divide="ignore", invalid="ignore"):
             W = np.where(norms > thr, (1.0 - thr / norms) * Wt, 0.0)
         Lam += VU - W
+        if it % BALANCE_EVERY == 0:
+            # Residual balancing (as in the V-step's ADMM, :mod:`.fast_admm`): with ρ fixed at the
+            # trace ratio the iteration stalled at relative gap 2.7e-7 (tests/solvers/
+            # test_fast_rank_deficient.py, histogram seed 7, ‖U‖ ≈ 20) for 10 000 iterations.
+            r_pri = float(np.sqrt(np.sum((VU - W) ** 2)))
+            r_dual = rho * float(np.sqrt(np.sum((Va.T @ (W - W_old)) ** 2)))
+            scale = BALANCE_FACTOR if r_pri > BALANCE_RATIO * r_dual else (
+                1.0 / BALANCE_FACTOR if r_dual > BALANCE_RATIO * r_pri else 1.0)
+            if scale != 1.0:
+                rho *= scale
+                Lam /= scale
+                Kinv = np.linalg.pinv(2.0 * df.H + rho * VtV, rcond=1e-13, hermitian=True)
+        W_old = W
         if it % GAP_EVERY == 0:
             Gam[rows] = rho * Lam
             gap = u_step_gap(df, V, U, sizes, lam2, Gam=Gam)

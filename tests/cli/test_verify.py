@@ -17,10 +17,13 @@ def test_default_verify_reaches_a_verdict(capsys):
     rep = json.loads(capsys.readouterr().out)
     assert rep["verdict"] == "PASS" and code == 0, [c for c in rep["checks"] if c["verdict"] != "PASS"]
     rows = {c["check"]: c for c in rep["checks"]}
+    # fast is in the default solvers, certified by the suite's own certificates, not its gaps
+    assert rows["partial_optimum[fast]"]["verdict"] == "PASS"
+    # the conic alternation starts from the earlier solver with the lowest F (fast's, by 1.7e-7 below mm's)
     alt = rows["partial_optimum[alternating]"]
-    assert alt["verdict"] == "PASS" and "warm-started from mm's final point" in alt["figures"]
-    assert "alternating (from mm)" in rows["agreement[full problem]"]["figures"]
+    assert alt["verdict"] == "PASS" and "warm-started from fast's final point" in alt["figures"]
+    assert "alternating (from fast)" in rows["agreement[full problem]"]["figures"]
     assert rep["params"]["v_step_backward_error"] == "measured on X"
     budget = rep["budget"]
     assert budget["seconds"] == 22.0
-    assert {c["what"] for c in budget["calls"]} >= {"mm", "alternating", "V-step clarabel", "Eq. (3) clarabel"}
+    assert {c["what"] for c in budget["calls"]} >= {"mm", "fast", "alternating", "V-step clarabel", "Eq. (3) clarabel"}
