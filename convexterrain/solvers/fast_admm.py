@@ -49,19 +49,15 @@ import numpy as np
 
 from ..tral.datafit import VStepDatafit
 from .fast_gap import Gap, GramFactor, v_step_gap
-from .fast_newton import newton_polish
+from .fast_newton import BlockSums, newton_polish
 
 GAP_EVERY = 25
 # Residual balancing (Boyd et al. 2011, §3.4.1).
 BALANCE_RATIO, BALANCE_FACTOR, BALANCE_EVERY = 10.0, 2.0, 10
 
 
-class _Blocks:
+class _Blocks(BlockSums):
     """Block soft-thresholds over (modality, class) blocks and modality row blocks."""
-
-    def __init__(self, sizes: tuple[int, ...]) -> None:
-        self.starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        self.rows = np.repeat(np.arange(len(sizes)), sizes)
 
     def _shrink(self, Y: np.ndarray, norms: np.ndarray, a: float) -> np.ndarray:
         with np.errstate(divide="ignore", invalid="ignore"):

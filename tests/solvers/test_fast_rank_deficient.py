@@ -71,6 +71,19 @@ def test_tral_fast_certifies_on_rank_deficient_x():
     assert max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-10
 
 
+def test_u_step_admm_reaches_tight_tolerances_on_a_creeping_fit():
+    """Histogram draw 7: the fit creeps along a valley with ‖U‖ growing (≈ 30 at the end). With ρ
+    fixed, the U-step's ADMM stalled at relative gap 2.2e-7 against the 5e-8 asked for at tol 1e-7
+    (status inner_max_iter, F = 5.6414); with residual balancing the fit certifies (measured
+    F = 5.5670, 106 outer iterations; mm at tol 1e-8 stops at 5.5666, further along the valley)."""
+    X, Y, labels, sizes = histogram_instance(7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExistenceWarning)
+        fa = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast", max_iter=3000, tol=1e-7).fit(X, Y, labels, sizes)
+    assert fa.result_.converged, fa.result_.status
+    assert fa.result_.certificate["relative_u_step_gap"] <= 1e-7
+
+
 @st.composite
 def rank_deficient(draw):
     seed = draw(st.integers(0, 2**31 - 1))
