@@ -1,4 +1,4 @@
-"""The V-step with λ2 > 0 on a singular Gram matrix: ADMM in the eigenbasis of G (``fast``).
+"""The V-step on a singular Gram matrix (U ≠ 0): ADMM in the eigenbasis of G (``fast``).
 
 Why not FISTA there. The V-step min_V q(V) + λ1 R(V) + λ2 A(V, U) has the Hessian
 2 M ⊗ G. On the simulated dataset (``default_dataset()`` with its bias column) G's
@@ -33,6 +33,11 @@ when one residual is 10× the other), which costs nothing here because no factor
 depends on ρ. Measured on the simulated V-step above (from Algorithm 1's start): ρ = 0.3
 reached a relative gap of 3.2e-6 in 2000 iterations (1.5 s) and 1.3e-8 in 2500, at
 F = 108.5393491, below IRLS's 108.5393605.
+
+With λ2 = 0 only the first split is used (column-wise BCD, the other λ2 = 0 method, did not
+pass relative gap 0.95 in 120 s on that data: its blocks are coupled through M and through
+G's flat directions across modalities; ADMM certified 1e-7 in 3.4 s). ``U=None`` (Eq. 3,
+M = I) is supported, but BCD with its Newton polish is the faster there and is used.
 
 Stopping and zeros. The point returned is W1 when λ1 > 0: its (modality, class) zero
 blocks are exact, from the soft-threshold. With λ1 = 0 it is V with the rows of every
@@ -90,7 +95,7 @@ def initial_rho(V: np.ndarray, U: np.ndarray, blocks: _Blocks, lam1: float, lam2
 
 
 def admm_v_step(
-    df: VStepDatafit, factor: GramFactor, sizes: tuple[int, ...], lam1: float, lam2: float, U: np.ndarray,
+    df: VStepDatafit, factor: GramFactor, sizes: tuple[int, ...], lam1: float, lam2: float, U: np.ndarray | None,
     V0: np.ndarray, rtol: float, max_iter: int, time_limit: float | None, t0: float,
     warm: tuple[float, np.ndarray, np.ndarray] | None = None, polish: bool = True,
 ) -> tuple[np.ndarray, Gap, int, tuple[float, np.ndarray, np.ndarray]]:
@@ -102,11 +107,14 @@ def admm_v_step(
     """
     w, Q = factor.eig
     B, blocks = df.B, _Blocks(sizes)
+    d, c = V0.shape
+    U_gap = U  # what the gap is told (None: Eq. 3); the iteration works with U = 0 there (M = I)
+    U = np.zeros((c, 1)) if U is None else U
     s2, P = np.linalg.eigh(U @ U.T)
     s2 = np.maximum(s2, 0.0)
     QtB2P = 2.0 * (Q.T @ B @ P)
-    use1, use2 = lam1 > 0, lam2 > 0
-    d, c, r = V0.shape[0], V0.shape[1], U.shape[1]
+    use1, use2 = lam1 > 0, lam2 > 0 and np.any(U)
+    r = U.shape[1]
     if warm is not None and warm[1].shape == (d, c) and warm[2].shape == (d, r):
         rho, L1, L2 = warm[0], warm[1].copy(), warm[2].copy()
     else:
@@ -136,13 +144,13 @@ def admm_v_step(
         if use1:
             W1 = blocks.soft_r(V + L1, lam1 / rho)
             L1 += V - W1
-        VU = V @ U
         if use2:
+            VU = V @ U
             W2 = blocks.soft_a(VU + L2, lam2 / rho)
             L2 += VU - W2
         if it % GAP_EVERY == 0 or it == max_iter:
             X = _point(V, W1, W2, U, blocks, use1, use2)
-            gap = v_step_gap(df, factor, X, U, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
+            gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
             if gap.relative <= rtol:
                 break
             # ADMM's tail is linear at best; once the zero pattern has settled, Newton on it
@@ -153,7 +161,7 @@ def admm_v_step(
                 last_pattern, tried = pattern, False
             elif polish and not tried:
                 tried = True
-                polished = newton_polish(df, factor, X, U, sizes, lam1, lam2, rtol)
+                polished = newton_polish(df, factor, X, U, sizes, lam1, lam2 if use2 else 0.0, rtol)
                 if polished is not None and polished[1].relative <= rtol:
                     return polished[0], polished[1], it, (rho, L1, L2)
         if it % BALANCE_EVERY == 0:
@@ -172,7 +180,7 @@ def admm_v_step(
             break
     X = _point(V, W1, W2, U, blocks, use1, use2)
     if not np.isfinite(gap.gap) or gap.relative > rtol:
-        gap = v_step_gap(df, factor, X, U, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
+        gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
     return X, gap, it, (rho, L1, L2)
 
 

@@ -88,7 +88,7 @@ def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.nda
     Vu = V @ U
     anorm = np.sqrt(pat.block((Vu * Vu).sum(axis=1)))  # (m,)
     vj = np.sqrt(rnorm**2).sum(axis=1)
-    if np.any((anorm <= 1e-12 * max(float(anorm.max(initial=0.0)), 1e-300)) & (vj > 0)):
+    if lam2 > 0 and np.any((anorm <= 1e-12 * max(float(anorm.max(initial=0.0)), 1e-300)) & (vj > 0)):
         return None  # V^jU = 0 with V^j ≠ 0: A is not smooth there
     if not free.any():
         return None

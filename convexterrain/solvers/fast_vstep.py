@@ -26,9 +26,10 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   the zero pattern is the same at two gap checks, Newton's method on that pattern
   (:mod:`.fast_newton`) is tried once; its point is kept only when its gap is smaller.
   FISTA's rate is set by the condition number of G; Newton's is not.
-* λ2 > 0 and G singular: FISTA cannot move along G's flat directions (a step of 1/L moves a
-  direction of curvature g by g/L); ADMM in the eigenbasis of G (:mod:`.fast_admm`) solves
-  along them exactly.
+* G singular and U ≠ 0 (any λ): FISTA cannot move along G's flat directions (a step of 1/L
+  moves a direction of curvature g by g/L), and column-wise BCD is slowed by the coupling of
+  the columns through M; ADMM in the eigenbasis of G (:mod:`.fast_admm`) solves along them
+  exactly.
 """
 
 from __future__ import annotations
@@ -137,10 +138,16 @@ def solve_v_step(
         V = np.linalg.solve(df.M, state.factor.solve(df.B).T).T
         return StepResult(V, v_step_gap(df, state.factor, V, U, sizes, lam1, lam2), 1, time.perf_counter() - t0,
                           "normal-equations")
-    if U is None or lam2 == 0:
-        run, method = _bcd, "bcd"
-    elif state.factor.singular:
+    coupled = U is not None and bool(np.any(U))  # M = I + UUᵀ couples the c columns
+    if state.factor.singular and coupled:
+        # Measured on the simulated dataset (G singular), λ1 = 0.1, λ2 = 0, the U of Algorithm 1's
+        # start: column-wise BCD did not pass relative gap 0.95 in 120 s (5757 epochs: its blocks
+        # are coupled through M and through G's flat directions across modalities), ADMM certified
+        # 1e-7 in 1275 iterations, 3.4 s. For Eq. (3) (M = I) BCD with its Newton polish was the
+        # faster (75 epochs, 3.1 s, against ADMM's 10.4 s) and stays.
         run, method = partial(_admm, polish=polish), "admm"
+    elif U is None or lam2 == 0:
+        run, method = _bcd, "bcd"
     else:
         run, method = partial(_fista, polish=polish), "fista"
     V, gap, n_iter = run(df, state, sizes, lam1, lam2, U, V0.copy(), rtol, max_iter, time_limit, t0)

@@ -137,9 +137,9 @@ def loud_histogram_instance(seed: int):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("mix", [(0.1, 0.1), (0.0, 0.2)])
+@pytest.mark.parametrize("mix", [(0.1, 0.1), (0.0, 0.2), (0.1, 0.0)])
 def test_v_step_on_singular_g_is_admm_and_reaches_clarabel(seed, mix):
-    """On a singular, badly scaled G the λ2 > 0 V-step is ADMM in G's eigenbasis (solvers/fast_admm.py)
+    """On a singular, badly scaled G the V-step (U ≠ 0) is ADMM in G's eigenbasis (solvers/fast_admm.py)
     and certifies 1e-8 at Clarabel's objective. FISTA, which ran here before, stopped at its
     10 000 iterations for λ1 = 0 (relative gaps 6.7e-4, 4.8e-3, 1.3e-2 on the three seeds, F up
     to 1.3 % above Clarabel's), because a step of 1/L cannot move along a near-flat direction."""
