@@ -317,7 +317,7 @@ class Fast(Solver):
         design it led the alternation to a point where FISTA's V-step could no longer reach
         its target (tests/solvers/test_fast_rank_deficient.py); the plain alternation with
         FISTA's polish certifies there."""
-        return self.joint and self.anderson and not self._joint_tried and not self._state.factor.singular
+        return self.joint and self.anderson and not self._joint_tried
 
     def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Newton on the joint problem (:mod:`.fast_joint`) once the zero pattern of V is the

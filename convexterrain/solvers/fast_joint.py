@@ -36,7 +36,7 @@ import numpy as np
 
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
-from .fast_newton import BlockSums, armijo
+from .fast_newton import BlockSums, armijo, norm_curvature
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
@@ -125,8 +125,13 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         except np.linalg.LinAlgError:
             return None
 
-        def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv) -> tuple[np.ndarray, np.ndarray]:
-            return 0.5 * (factor.solve(rV * free) @ Minv) * free, Hinv @ rU
+        # Singular G: (G + τI)⁻¹ with τ the typical curvature of the norms, as the V-step polish
+        # does (fast_newton); G⁺ would keep CG out of the flat directions.
+        tau = (norm_curvature(rn_e, an_e, free, lam1, lam2) / (2.0 * float(np.linalg.eigvalsh(M)[0]))
+               if factor.singular else 0.0)
+
+        def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv, tau=tau) -> tuple[np.ndarray, np.ndarray]:
+            return 0.5 * (factor.solve_shifted(rV * free, tau) @ Minv) * free, Hinv @ rU
 
         # Truncated preconditioned CG on hess(δ) = −g from δ = 0 (Steihaug).
         dV, dU = np.zeros_like(X), np.zeros_like(W)

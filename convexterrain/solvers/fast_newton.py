@@ -50,7 +50,7 @@ class BlockSums:
         return b[self.rows]
 
 
-def _norm_curvature(rn: np.ndarray, an: np.ndarray, free: np.ndarray, lam1: float, lam2: float) -> float:
+def norm_curvature(rn: np.ndarray, an: np.ndarray, free: np.ndarray, lam1: float, lam2: float) -> float:
     """Median of λ1/‖V_b‖ over the non-zero R-blocks (λ2/‖V^jU‖ when λ1 = 0), per entry of V."""
     with np.errstate(divide="ignore"):
         c = lam1 / rn[free] if lam1 > 0 else lam2 / np.broadcast_to(an, free.shape)[free]
@@ -126,7 +126,7 @@ def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.nda
 
         # G singular: (G + τI)⁻¹, τ the typical curvature of the norms, which is all the
         # curvature a flat direction has (G⁺ would keep CG out of those directions).
-        tau = _norm_curvature(rn, an, free, lam1, lam2) / (2.0 * float(np.linalg.eigvalsh(M)[0]))
+        tau = norm_curvature(rn, an, free, lam1, lam2) / (2.0 * float(np.linalg.eigvalsh(M)[0]))
 
         def precond(R: np.ndarray, tau=tau) -> np.ndarray:
             return 0.5 * (factor.solve_shifted(R * free, tau) @ Minv) * free

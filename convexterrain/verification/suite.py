@@ -125,7 +125,7 @@ def run_suite(
     modality_sizes: Sequence[int],
     lam1: float = 0.1,
     lam2: float = 0.1,
-    solvers: Sequence[str] = ("paper", "mm", "fast", "alternating"),
+    solvers: Sequence[str] = ("paper", "fast", "mm", "alternating"),
     *,
     names: Sequence[str] | None = None,
     rtol: float = DEFAULT_RTOL,
