@@ -312,11 +312,11 @@ class Fast(Solver):
     def _joint_applies(self) -> bool:
         """Whether the joint Newton step may still run on the current zero pattern.
 
-        Not on a singular G: the joint step's preconditioner (2M⊗G)⁻¹ is then G⁺, blind to the
-        flat directions (as the V-step polish was before its (G + τI)⁻¹), and on a histogram
-        design it led the alternation to a point where FISTA's V-step could no longer reach
-        its target (tests/solvers/test_fast_rank_deficient.py); the plain alternation with
-        FISTA's polish certifies there."""
+        On a singular G too: it was disabled there while its preconditioner was G⁺, blind to the
+        flat directions, and FISTA was the V-step (on a histogram design the pair led to a point
+        where FISTA could not reach its target). With (G + τI)⁻¹ and the ADMM V-step it runs:
+        on the simulated data at λ = (0.1, 1) the alternation alone took 500 outer iterations
+        (388 s) without certifying; with it, 33 (14 s)."""
         return self.joint and self.anderson and not self._joint_tried
 
     def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:

@@ -53,7 +53,7 @@ import time
 import numpy as np
 
 from ..tral.datafit import VStepDatafit
-from .fast_gap import Gap, GramFactor, v_step_gap
+from .fast_gap import _RANK_RTOL, Gap, GramFactor, v_step_gap
 from .fast_newton import BlockSums, newton_polish
 
 GAP_EVERY = 25
@@ -120,12 +120,17 @@ def admm_v_step(
     else:
         rho, L1, L2 = initial_rho(V0, U, blocks, lam1, lam2), np.zeros((d, c)), np.zeros((d, r))
 
+    # Divisors at G's rounding level are taken as zero, as GramFactor.solve cuts G⁺ (_RANK_RTOL).
+    cut = 2.0 * _RANK_RTOL * float(w.max(initial=0.0))
+
     def divisor(rho: float) -> np.ndarray:
         den = 2.0 * np.outer(w, 1.0 + s2) + (rho if use1 else 0.0) + (rho * s2[None, :] if use2 else 0.0)
         with np.errstate(divide="ignore"):
-            # A zero divisor (flat direction of G, a column with s = 0 and λ1 = 0) only meets a
-            # zero right-hand side: the minimum-norm solution puts nothing there.
-            return np.where(den > 0, 1.0 / den, 0.0)
+            # A zero divisor (a flat direction of G in a column that no penalty reaches: λ1 = 0 and
+            # s = 0) meets a zero right-hand side, and the minimum-norm solution puts nothing there.
+            # At rounding level it meets rounding: dividing by it gave F = 7e37 on the simulated data
+            # at λ = (0, 0.1).
+            return np.where(den > cut, 1.0 / den, 0.0)
 
     inv = divisor(rho)
     V = V0.copy()

@@ -19,7 +19,8 @@ It is not convex (biconvex only), so each Newton system is solved by preconditio
 conjugate gradients truncated at the first direction of non-positive curvature (Steihaug
 1983; every CG iterate is then a descent direction), with the block-diagonal
 preconditioner ((2M ⊗ G)⁻¹ on V, M = I + UUᵀ, from the Cholesky factor of G the fit
-holds; (2VᵀGV)⁻¹ on U), and a backtracking (Armijo) line search on the exact F keeps
+holds, or (2M ⊗ (G + τI))⁻¹ when G is singular, τ the median curvature of the norms, as in
+the V-step polish of :mod:`.fast_newton`; (2VᵀGV)⁺ on U), and a backtracking (Armijo) line search on the exact F keeps
 every step a decrease. Near a non-degenerate minimiser on the pattern the steps are
 Newton steps and converge quadratically.
 
