@@ -115,6 +115,12 @@ def admm_v_step(
     QtB2P = 2.0 * (Q.T @ B @ P)
     use1, use2 = lam1 > 0, lam2 > 0 and np.any(U)
     r = U.shape[1]
+    # The second split is W2 = VÛ with Û = U/‖U‖₂ and threshold λ2‖U‖₂/ρ (the same problem):
+    # with W2 = VU its residuals are ‖U‖₂ times those of V = W1, and one ρ cannot balance both.
+    # On a draw with ‖U‖₂ = 80 the unscaled iteration ended 10 000 iterations at relative gap 0.86.
+    sigma = float(np.sqrt(s2.max(initial=0.0)))
+    Uh, s2h = (U / sigma, s2 / sigma**2) if use2 else (U, s2)
+    lam2h = lam2 * sigma if use2 else lam2
     if warm is not None and warm[1].shape == (d, c) and warm[2].shape == (d, r):
         rho, L1, L2 = warm[0], warm[1].copy(), warm[2].copy()
     else:
@@ -124,7 +130,7 @@ def admm_v_step(
     cut = 2.0 * _RANK_RTOL * float(w.max(initial=0.0))
 
     def divisor(rho: float) -> np.ndarray:
-        den = 2.0 * np.outer(w, 1.0 + s2) + (rho if use1 else 0.0) + (rho * s2[None, :] if use2 else 0.0)
+        den = 2.0 * np.outer(w, 1.0 + s2) + (rho if use1 else 0.0) + (rho * s2h[None, :] if use2 else 0.0)
         with np.errstate(divide="ignore"):
             # A zero divisor (a flat direction of G in a column that no penalty reaches: λ1 = 0 and
             # s = 0) meets a zero right-hand side, and the minimum-norm solution puts nothing there.
@@ -135,7 +141,7 @@ def admm_v_step(
     inv = divisor(rho)
     V = V0.copy()
     W1 = V.copy() if use1 else None
-    W2 = V @ U if use2 else None
+    W2 = V @ Uh if use2 else None
     gap, it = Gap(float("inf"), float("nan")), 0
     last_pattern, tried = None, False
     for it in range(1, max_iter + 1):
@@ -143,19 +149,19 @@ def admm_v_step(
         if use1:
             rhs += rho * (Q.T @ (W1 - L1) @ P)
         if use2:
-            rhs += rho * (Q.T @ ((W2 - L2) @ U.T) @ P)
+            rhs += rho * (Q.T @ ((W2 - L2) @ Uh.T) @ P)
         V = Q @ ((rhs * inv) @ P.T)
         W1_old, W2_old = W1, W2
         if use1:
             W1 = blocks.soft_r(V + L1, lam1 / rho)
             L1 += V - W1
         if use2:
-            VU = V @ U
-            W2 = blocks.soft_a(VU + L2, lam2 / rho)
+            VU = V @ Uh
+            W2 = blocks.soft_a(VU + L2, lam2h / rho)
             L2 += VU - W2
         if it % GAP_EVERY == 0 or it == max_iter:
             X = _point(V, W1, W2, U, blocks, use1, use2)
-            gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
+            gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 / sigma if use2 else None)
             if gap.relative <= rtol:
                 break
             # ADMM's tail is linear at best; once the zero pattern has settled, Newton on it
@@ -171,7 +177,7 @@ def admm_v_step(
                     return polished[0], polished[1], it, (rho, L1, L2)
         if it % BALANCE_EVERY == 0:
             r_pri = (np.sum((V - W1) ** 2) if use1 else 0.0) + (np.sum((VU - W2) ** 2) if use2 else 0.0)
-            dual = (W1 - W1_old if use1 else 0.0) + ((W2 - W2_old) @ U.T if use2 else 0.0)
+            dual = (W1 - W1_old if use1 else 0.0) + ((W2 - W2_old) @ Uh.T if use2 else 0.0)
             r_dual = rho * float(np.sqrt(np.sum(dual * dual)))
             r_pri = float(np.sqrt(r_pri))
             factor_ = BALANCE_FACTOR if r_pri > BALANCE_RATIO * r_dual else (
@@ -185,7 +191,7 @@ def admm_v_step(
             break
     X = _point(V, W1, W2, U, blocks, use1, use2)
     if not np.isfinite(gap.gap) or gap.relative > rtol:
-        gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 if use2 else None)
+        gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 / sigma if use2 else None)
     return X, gap, it, (rho, L1, L2)
 
 

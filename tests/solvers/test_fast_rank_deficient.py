@@ -196,11 +196,13 @@ def test_tral_fast_on_a_small_simulated_dataset(small_sim):
 #      verification suite's independent certify_v_step / certify_u_step are below its F;
 #   2. at fast's point, the convex V-step at its U and the U-step at its V solved by Clarabel
 #      are no lower than fast's F beyond 1e-8 relative: (V, U) is a partial optimum by a second
-#      solver, not only by fast's own test; where the V-step is strictly convex (X of full
+#      solver, not only by fast's own test (not `mm` started there: a partial optimum need not be
+#      a local minimum, and on a draw without a minimiser mm walked from fast's F = 5.118 to 4.714
+#      with V → 1e-5, ‖U‖ → 1e4); where the V-step is strictly convex (X of full
 #      column rank: the partial optimum in V is unique) Clarabel's zero pattern is fast's;
 #   3. when `alternating` from the same start stops at the same partial optimum (F within
-#      1e-6), fast's F is not above it beyond 1e-8 relative and the zero patterns agree. Draws where Clarabel
-#      fails inside `alternating` compare 1–2 only.
+#      1e-6 and (V, U) within 1e-3), fast's F is not above it beyond 1e-8 relative and the
+#      zero patterns agree. Draws where Clarabel fails inside `alternating` compare 1–2 only.
 @st.composite
 def full_instances(draw):
     sizes = tuple(draw(st.lists(st.integers(1, 4), min_size=1, max_size=3)))
@@ -263,10 +265,16 @@ def test_full_problem_fast_against_alternating(inst):
         alt = solve(p, "alternating", V0=V0, U0=U0, tol=1e-12, max_iter=200)
     except ct.SolverError:
         return
-    if abs(alt.objective - F) <= 1e-6 * max(1.0, F):
-        # One-sided: `alternating` stops on a relative change of F, so it may stop short of the
-        # partial optimum (2e-6 above fast's certified F on one draw, with ‖U‖ = 53).
-        assert F <= alt.objective + 1e-8 * max(1.0, F), (alt.objective, F)
+    dv = np.linalg.norm(res.V - alt.V) / max(np.linalg.norm(res.V), 1e-300)
+    du = np.linalg.norm(res.U - alt.U) / max(np.linalg.norm(res.U), 1e-300)
+    if abs(alt.objective - F) <= 1e-6 * max(1.0, F) and max(dv, du) <= 1e-3:
+        # The same partial optimum: F within 1e-6 AND the points within 1e-3 of each other. F alone
+        # was not enough: on one draw alternating stopped 5.6e-7 below fast's F = 27.65335 (fast
+        # certified at 1e-10 and confirmed by Clarabel's block steps, 2. above); on others F agreed
+        # to 3e-7 or better while U differed by 0.9 to 9.7 relative (U is not unique where columns
+        # of V vanish). One-sided: `alternating` stops on a relative change of F, so it may stop
+        # short of the partial optimum (2e-6 above fast's certified F on one draw).
+        assert F <= alt.objective + 1e-8 * max(1.0, F), (alt.objective, F, dv, du)
         sa = max(scale, float(np.abs(alt.V).max(initial=0.0)))
         assert np.array_equal(_zero_blocks(p.r_norm.block_norms(res.V), sa),
                               _zero_blocks(p.r_norm.block_norms(alt.V), sa))
