@@ -7,7 +7,8 @@ first-order method that produces exact zeros and stops on a duality gap:
 * V-step (and Eq. 3): exact block coordinate descent with Anderson extrapolation when
   λ2 = 0; when λ2 > 0, accelerated proximal gradient with the exact prox of λ1 R + λ2 A
   until the zero pattern settles, then Newton's method on that pattern
-  (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why);
+  (:mod:`.fast_vstep`, :mod:`.fast_newton`, which say why); on a singular G, ADMM in
+  the eigenbasis of G, exact along its flat directions (:mod:`.fast_admm`);
 * U-step: ADMM on W_j = V^jU (:mod:`.fast_ustep`);
 * between them, a line-searched Anderson extrapolation of (V, U) and, once the zero
   pattern has settled, Newton steps on the joint problem in (V, U) (:mod:`.fast_joint`).
@@ -332,12 +333,12 @@ class Fast(Solver):
     def _joint_applies(self) -> bool:
         """Whether the joint Newton step may still run on the current zero pattern.
 
-        Not on a singular G: the joint step's preconditioner (2M⊗G)⁻¹ is then G⁺, blind to the
-        flat directions (as the V-step polish was before its (G + τI)⁻¹), and on a histogram
-        design it led the alternation to a point where FISTA's V-step could no longer reach
-        its target (tests/solvers/test_fast_rank_deficient.py); the plain alternation with
-        FISTA's polish certifies there."""
-        return self.joint and self.anderson and not self._joint_tried and not self._state.factor.singular
+        On a singular G too: it was disabled there while its preconditioner was G⁺, blind to the
+        flat directions, and FISTA was the V-step (on a histogram design the pair led to a point
+        where FISTA could not reach its target). With (G + τI)⁻¹ and the ADMM V-step it runs:
+        on the simulated data at λ = (0.1, 1) the alternation alone took 500 outer iterations
+        (388 s) without certifying; with it, 33 (14 s)."""
+        return self.joint and self.anderson and not self._joint_tried
 
     def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Newton on the joint problem (:mod:`.fast_joint`) once the zero pattern of V is the

@@ -19,7 +19,8 @@ It is not convex (biconvex only), so each Newton system is solved by preconditio
 conjugate gradients truncated at the first direction of non-positive curvature (Steihaug
 1983; every CG iterate is then a descent direction), with the block-diagonal
 preconditioner ((2M ⊗ G)⁻¹ on V, M = I + UUᵀ, from the Cholesky factor of G the fit
-holds; (2VᵀGV)⁻¹ on U), and a backtracking (Armijo) line search on the exact F keeps
+holds, or (2M ⊗ (G + τI))⁻¹ when G is singular, τ the median curvature of the norms, as in
+the V-step polish of :mod:`.fast_newton`; (2VᵀGV)⁺ on U), and a backtracking (Armijo) line search on the exact F keeps
 every step a decrease. Near a non-degenerate minimiser on the pattern the steps are
 Newton steps and converge quadratically.
 
@@ -36,7 +37,7 @@ import numpy as np
 
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
-from .fast_newton import BlockSums, armijo
+from .fast_newton import BlockSums, armijo, norm_curvature
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
@@ -125,8 +126,13 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         except np.linalg.LinAlgError:
             return None
 
-        def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv) -> tuple[np.ndarray, np.ndarray]:
-            return 0.5 * (factor.solve(rV * free) @ Minv) * free, Hinv @ rU
+        # Singular G: (G + τI)⁻¹ with τ the typical curvature of the norms, as the V-step polish
+        # does (fast_newton); G⁺ would keep CG out of the flat directions.
+        tau = (norm_curvature(rn_e, an_e, free, lam1, lam2) / (2.0 * float(np.linalg.eigvalsh(M)[0]))
+               if factor.singular else 0.0)
+
+        def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv, tau=tau) -> tuple[np.ndarray, np.ndarray]:
+            return 0.5 * (factor.solve_shifted(rV * free, tau) @ Minv) * free, Hinv @ rU
 
         # Truncated preconditioned CG on hess(δ) = −g from δ = 0 (Steihaug).
         dV, dU = np.zeros_like(X), np.zeros_like(W)

@@ -29,6 +29,10 @@ of :func:`~convexterrain.solvers.fast_gap.v_step_gap`:
   the zero pattern is the same at two gap checks, Newton's method on that pattern
   (:mod:`.fast_newton`) is tried once; its point is kept only when its gap is smaller.
   FISTA's rate is set by the condition number of G; Newton's is not.
+* G singular and U ≠ 0 (any λ): FISTA cannot move along G's flat directions (a step of 1/L
+  moves a direction of curvature g by g/L), and column-wise BCD is slowed by the coupling of
+  the columns through M; ADMM in the eigenbasis of G (:mod:`.fast_admm`) solves along them
+  exactly.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from ..tral.datafit import VStepDatafit
 from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.prox import block_minimize, prox_a_rotated
+from .fast_admm import admm_v_step
 from .fast_gap import Gap, GramFactor, v_step_gap
 from .fast_newton import newton_polish
 from .fast_prox import RPlusAProx
@@ -64,6 +69,7 @@ class VStepState:
     block_eigs: list[tuple[np.ndarray, np.ndarray]]
     gram: np.ndarray = field(repr=False)
     Gam: np.ndarray | None = None
+    admm: tuple[float, np.ndarray, np.ndarray] | None = None  # (ρ, Λ1, Λ2) of the last ADMM V-step
 
     @classmethod
     def build(cls, G: np.ndarray, sizes: tuple[int, ...]) -> VStepState:
@@ -143,7 +149,15 @@ def solve_v_step(
         V = np.linalg.solve(df.M, state.factor.solve(df.B).T).T
         return StepResult(V, v_step_gap(df, state.factor, V, U, sizes, lam1, lam2), 1, time.perf_counter() - t0,
                           "normal-equations")
-    if U is None or lam2 == 0:
+    coupled = U is not None and bool(np.any(U))  # M = I + UUᵀ couples the c columns
+    if state.factor.singular and coupled:
+        # Measured on the simulated dataset (G singular), λ1 = 0.1, λ2 = 0, the U of Algorithm 1's
+        # start: column-wise BCD did not pass relative gap 0.95 in 120 s (5757 epochs: its blocks
+        # are coupled through M and through G's flat directions across modalities), ADMM certified
+        # 1e-7 in 1275 iterations, 3.4 s. For Eq. (3) (M = I) BCD with its Newton polish was the
+        # faster (75 epochs, 3.1 s, against ADMM's 10.4 s) and stays.
+        run, method = partial(_admm, polish=polish), "admm"
+    elif U is None or lam2 == 0:
         run, method = _bcd, "bcd"
     else:
         run, method = partial(_fista, polish=polish), "fista"
@@ -341,6 +355,16 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
         out[:, i] = 0.0
         out[idx, i] = v
     return out
+
+
+def _admm(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):
+    """ADMM in the eigenbasis of a singular G (:mod:`.fast_admm` says why not FISTA there)."""
+    X, gap, it, state.admm = admm_v_step(df, state.factor, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0,
+                                         warm=state.admm, polish=polish)
+    sigma = float(np.linalg.norm(U, 2)) if U is not None else 0.0
+    # The A-part of ADMM's dual: Γ = ρΛ2/‖U‖₂ (its second split is scaled by ‖U‖₂, fast_admm).
+    state.Gam = state.admm[0] * state.admm[2] / sigma if sigma > 0 else None
+    return X, gap, it
 
 
 def _fista(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):

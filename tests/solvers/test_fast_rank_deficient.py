@@ -30,6 +30,14 @@ FULL_EXAMPLES = int(os.environ.get("CONVEXTERRAIN_FULL_EXAMPLES", "8"))
 TIGHT = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
 
 
+@pytest.fixture(scope="module")
+def small_sim():
+    """One simulated run per terrain, 40 instances of 96 × 72 frames, through the feature pipeline."""
+    from convexterrain import repro
+
+    return repro.simulate_dataset(runs_per_terrain=1, seed=5, n_instances=40, progress=False, width=96, height=72)
+
+
 def histogram_instance(seed: int, n: int = 12, hist: tuple[int, ...] = (6, 5), d_f: int = 4, c: int = 3, r: int = 2):
     """X = [two histograms (rows sum to 1), 4 features and a copy of the first]: rank ≤ d − 2,
     and TRAL's constant feature adds a third exactly flat direction."""
@@ -63,6 +71,19 @@ def test_tral_fast_certifies_on_rank_deficient_x():
     assert max(cert["relative_v_step_gap"], cert["relative_u_step_gap"]) <= 1e-10
 
 
+def test_u_step_admm_reaches_tight_tolerances_on_a_creeping_fit():
+    """Histogram draw 7: the fit creeps along a valley with ‖U‖ growing (≈ 30 at the end). With ρ
+    fixed, the U-step's ADMM stalled at relative gap 2.2e-7 against the 5e-8 asked for at tol 1e-7
+    (status inner_max_iter, F = 5.6414); with residual balancing the fit certifies (measured
+    F = 5.5670, 106 outer iterations; mm at tol 1e-8 stops at 5.5666, further along the valley)."""
+    X, Y, labels, sizes = histogram_instance(7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExistenceWarning)
+        fa = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast", max_iter=3000, tol=1e-7).fit(X, Y, labels, sizes)
+    assert fa.result_.converged, fa.result_.status
+    assert fa.result_.certificate["relative_u_step_gap"] <= 1e-7
+
+
 @st.composite
 def rank_deficient(draw):
     seed = draw(st.integers(0, 2**31 - 1))
@@ -77,7 +98,8 @@ def rank_deficient(draw):
 
 
 @settings(deadline=None, max_examples=10, suppress_health_check=[HealthCheck.too_slow])
-@given(rank_deficient(), st.sampled_from([(1.0, 0.0), (1.0, 1.0), (0.3, 2.0)]), st.sampled_from([0.05, 0.3]))
+@given(rank_deficient(), st.sampled_from([(1.0, 0.0), (1.0, 1.0), (0.3, 2.0), (0.0, 1.0)]),
+       st.sampled_from([0.05, 0.3]))
 def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
     """On singular G: the fast V-step certifies 1e-8 at Clarabel's objective, and its gap at
     perturbed points is never below their true suboptimality (measured against the best of
@@ -104,6 +126,61 @@ def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
         assert gap.gap >= p.objective(V, U) - f_ref - 1e-9 * max(1.0, f_ref)
 
 
+def loud_histogram_instance(seed: int):
+    """The histogram design with the constant feature and one feature 300× louder than the
+    rest: λ_max(G) is large while the histograms' flat directions stay flat, the shape of the
+    simulated dataset's G (docs/mathematics.md §11), at n = 60, d = 20."""
+    X, Y, labels, sizes = histogram_instance(seed, n=60, hist=(8, 6), d_f=4)
+    X = np.hstack([X, np.ones((X.shape[0], 1))])
+    X[:, -2] *= 300.0
+    return X, Y, np.eye(3)[labels], (*sizes, 1)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("mix", [(0.1, 0.1), (0.0, 0.2), (0.1, 0.0)])
+def test_v_step_on_singular_g_is_admm_and_reaches_clarabel(seed, mix):
+    """On a singular, badly scaled G the V-step (U ≠ 0) is ADMM in G's eigenbasis (solvers/fast_admm.py)
+    and certifies 1e-8 at Clarabel's objective. FISTA, which ran here before, stopped at its
+    10 000 iterations for λ1 = 0 (relative gaps 6.7e-4, 4.8e-3, 1.3e-2 on the three seeds, F up
+    to 1.3 % above Clarabel's), because a step of 1/L cannot move along a near-flat direction."""
+    X, Y, Z, sizes = loud_histogram_instance(seed)
+    U = np.random.default_rng(seed).standard_normal((3, 2))
+    lmax = ct.lambda_max(X, Z, sizes)
+    lam1, lam2 = mix[0] * lmax, mix[1] * lmax
+    data = LeastSquaresData.compressed(X, Y, Z)
+    own = fast.v_step(data, sizes, lam1, lam2, U, rtol=1e-8)
+    assert own.method == "admm" and own.gap.relative <= 1e-8
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam1, lam2)
+    Vc = ct.solve_v_step(X, Y, Z, U, sizes, lam1, lam2, solver="clarabel")
+    F, Fc = p.objective(own.x, U), p.objective(Vc, U)
+    assert F <= Fc + 1e-8 * Fc
+    assert Fc - F <= 1e-8 * Fc + own.gap.gap  # Clarabel's point is no better than the certificate allows
+    if lam1 == 0:
+        # A modality that Clarabel's V^jU leaves at zero is zero in fast's V^jU to the rounding of
+        # the product (V is large here: with λ1 = 0 nothing penalises V^j off range(U)).
+        an, anc = p.a_norm.block_norms(own.x, U), p.a_norm.block_norms(Vc, U)
+        assert np.all(an[anc <= 1e-7 * anc.max()] <= 1e-12 * np.linalg.norm(own.x) * np.linalg.norm(U, 2))
+
+
+def test_tral_fast_on_a_small_simulated_dataset(small_sim):
+    """The simulated features (d = 561 > n = 40, histograms, the bias column): fast certifies the
+    paper's λ and its point is a partial optimum by Clarabel's block steps too. Measured: 1.4 s and
+    F = 2.75528236; mm took 116.5 s to 2.755282654, the earlier fast (FISTA V-step) 37.4 s."""
+    ds = small_sim
+    model = ct.TRAL(lam1=0.1, lam2=0.1, solver="fast").fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
+    res = model.result_
+    assert res.converged, res.status
+    assert max(res.certificate["relative_v_step_gap"], res.certificate["relative_u_step_gap"]) <= 1e-6
+    X, Y, Z = model.problem_arrays(ds.X, ds.Y, ds.terrain)
+    V, U, sizes = model.problem_solution()
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, 0.1, 0.1)
+    F = p.objective(V, U)
+    assert abs(F - res.objective) <= 1e-9 * F
+    Vc = ct.solve_v_step(X, Y, Z, U, sizes, 0.1, 0.1, solver="clarabel")
+    Uc = ct.solve_u_step(X, Y, V, sizes, 0.1, solver="clarabel")
+    assert F <= p.objective(Vc, U) + 1e-6 * F and F <= p.objective(V, Uc) + 1e-6 * F
+
+
 # ------------------------------------------------------------------ the full problem, Eq. (4)
 #
 # What is compared, and why. Eq. (4) is biconvex, not convex (docs/mathematics.md §3), so two
@@ -119,11 +196,13 @@ def test_v_step_gap_is_sound_and_vanishes_on_singular_g(inst, mix, scale):
 #      verification suite's independent certify_v_step / certify_u_step are below its F;
 #   2. at fast's point, the convex V-step at its U and the U-step at its V solved by Clarabel
 #      are no lower than fast's F beyond 1e-8 relative: (V, U) is a partial optimum by a second
-#      solver, not only by fast's own test; where the V-step is strictly convex (X of full
+#      solver, not only by fast's own test (not `mm` started there: a partial optimum need not be
+#      a local minimum, and on a draw without a minimiser mm walked from fast's F = 5.118 to 4.714
+#      with V → 1e-5, ‖U‖ → 1e4); where the V-step is strictly convex (X of full
 #      column rank: the partial optimum in V is unique) Clarabel's zero pattern is fast's;
 #   3. when `alternating` from the same start stops at the same partial optimum (F within
-#      1e-6), fast's F is not above it beyond 1e-8 relative and the zero patterns agree. Draws where Clarabel
-#      fails inside `alternating` compare 1–2 only.
+#      1e-6 and (V, U) within 1e-3), fast's F is not above it beyond 1e-8 relative and the
+#      zero patterns agree. Draws where Clarabel fails inside `alternating` compare 1–2 only.
 @st.composite
 def full_instances(draw):
     sizes = tuple(draw(st.lists(st.integers(1, 4), min_size=1, max_size=3)))
@@ -186,10 +265,16 @@ def test_full_problem_fast_against_alternating(inst):
         alt = solve(p, "alternating", V0=V0, U0=U0, tol=1e-12, max_iter=200)
     except ct.SolverError:
         return
-    if abs(alt.objective - F) <= 1e-6 * max(1.0, F):
-        # One-sided: `alternating` stops on a relative change of F, so it may stop short of the
-        # partial optimum (2e-6 above fast's certified F on one draw, with ‖U‖ = 53).
-        assert F <= alt.objective + 1e-8 * max(1.0, F), (alt.objective, F)
+    dv = np.linalg.norm(res.V - alt.V) / max(np.linalg.norm(res.V), 1e-300)
+    du = np.linalg.norm(res.U - alt.U) / max(np.linalg.norm(res.U), 1e-300)
+    if abs(alt.objective - F) <= 1e-6 * max(1.0, F) and max(dv, du) <= 1e-3:
+        # The same partial optimum: F within 1e-6 AND the points within 1e-3 of each other. F alone
+        # was not enough: on one draw alternating stopped 5.6e-7 below fast's F = 27.65335 (fast
+        # certified at 1e-10 and confirmed by Clarabel's block steps, 2. above); on others F agreed
+        # to 3e-7 or better while U differed by 0.9 to 9.7 relative (U is not unique where columns
+        # of V vanish). One-sided: `alternating` stops on a relative change of F, so it may stop
+        # short of the partial optimum (2e-6 above fast's certified F on one draw).
+        assert F <= alt.objective + 1e-8 * max(1.0, F), (alt.objective, F, dv, du)
         sa = max(scale, float(np.abs(alt.V).max(initial=0.0)))
         assert np.array_equal(_zero_blocks(p.r_norm.block_norms(res.V), sa),
                               _zero_blocks(p.r_norm.block_norms(alt.V), sa))
