@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.linalg.blas import dgemv as _gemv
+from scipy.linalg.blas import sgemv as _sgemv
 from sklearn.base import BaseEstimator
 
 from ._validation import (
@@ -313,23 +314,39 @@ class TRAL(BaseEstimator):
                                                     mode)
         return cached
 
-    def predict(self, X: object) -> np.ndarray:
+    def predict(self, X: object, *, dtype: object = np.float64) -> np.ndarray:
         """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept): (n, r) for frames X (n, d),
         (r,) for one frame x (d,).
 
         For ``"centre"`` this is ``(x − x̄)ᵀVU + ȳ`` (the means of the centred problem). One
-        product with the precomputed VU (:class:`_Readout`); float32 frames are read as
-        they are, block by block (:data:`PREDICT_BLOCK_BYTES`).
+        product with the precomputed VU (:class:`_Readout`); float32 frames and memmaps are
+        read as they are, block by block, never copied whole.
+
+        Parameters
+        ----------
+        X : array of shape (n, d) or (d,)
+            Frames, or one frame.
+        dtype : {np.float64, np.float32}, default np.float64
+            Arithmetic and result type. ``np.float32`` is opt-in: the read-out is rounded to
+            float32 once and each block of frames goes through one sgemm, which halves what is
+            read for float32 frames. Each output then differs from the float64 one by at most
+            ``γ_{d+3} (Σ_l |w_l x_l| + |b|)`` with ``γ_k = k u / (1 − k u)``, ``u = 2⁻²⁴``
+            (w, b: its row of the float64 read-out; :class:`_Readout` states the bound in full).
         """
-        return self._readout().apply(X, "controls", self.n_features_in_)
+        return self._readout().apply(X, "controls", self.n_features_in_, dtype)
 
-    def decision_function(self, X: object) -> np.ndarray:
-        """Terrain scores ``Vᵀx`` plus the intercept: (n, c), or (c,) for one frame (d,)."""
-        return self._readout().apply(X, "scores", self.n_features_in_)
+    def decision_function(self, X: object, *, dtype: object = np.float64) -> np.ndarray:
+        """Terrain scores ``Vᵀx`` plus the intercept: (n, c), or (c,) for one frame (d,);
+        ``dtype`` as in :meth:`predict`."""
+        return self._readout().apply(X, "scores", self.n_features_in_, dtype)
 
-    def predict_terrain(self, X: object) -> np.ndarray:
-        """Terrain label of the largest score: (n,), or one label for one frame (d,)."""
-        return self.classes_[self._readout().apply(X, "terrain", self.n_features_in_)]
+    def predict_terrain(self, X: object, *, dtype: object = np.float64) -> np.ndarray:
+        """Terrain label of the largest score: (n,), or one label for one frame (d,).
+
+        With ``dtype=np.float32`` a label can differ from float64's only where the float64
+        scores of the two best classes are closer than the sum of their bounds (:meth:`predict`).
+        """
+        return self.classes_[self._readout().apply(X, "terrain", self.n_features_in_, dtype)]
 
     def score(self, X: object, Y: object) -> float:
         """Coefficient of determination R² of the controls (scikit-learn's regressor score)."""
@@ -359,11 +376,23 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
     return {"terrain": normalise(terrain), "behavior": normalise(behavior)}
 
 
-#: Bytes of float64 frames per block of batch prediction: about an L2 cache, so that a
-#: float32 block widened to float64 is read from cache by the product, and the finite check
-#: runs on each block's outputs. 512 KiB is 131 rows at d = 500; at n = 5·10⁵, d = 500, blocks
-#: of 128 rows were 1.3-1.8x faster than blocks of 512-4096 (float64 and float32 frames).
+#: Bytes of frames per block of batch prediction, in the arithmetic's type: a block (widened
+#: or narrowed into a reused buffer when the frames' type differs) stays in the L2 cache while
+#: its product runs. 512 KiB is 131 float64 or 262 float32 rows at d = 500; at d = 500, blocks
+#: of 1024-4096 float64 rows were 1.3-1.8x slower than 128.
 PREDICT_BLOCK_BYTES = 2**19
+#: At most this many outputs (rows × outputs per frame) per block. OpenBLAS (0.3.31, AVX-512
+#: kernels) multiplies the frames without packing them only when rows × outputs ≤ 1200 and
+#: rows × outputs × d ≤ 10⁶ (its small-matrix kernel for ``W @ blockᵀ``); above that, 1000
+#: frames at d = 500 took up to 4x longer (one BLAS thread, float32, 6 outputs: 0.22 s for
+#: 128-row blocks, 0.91 s for 256). Other BLAS builds are merely not helped by the cap.
+PREDICT_BLOCK_OUTPUTS = 1152
+#: Rows whose outputs are collected before the bias, the finite check and the copy into the
+#: result: one numpy call of each per 2¹⁴ rows instead of per block (a block is ~100-400
+#: rows, and those calls were ~10 % of a float32 batch), in a buffer of a few hundred KiB.
+PREDICT_CHUNK_ROWS = 2**14
+
+_PRECISIONS = {np.dtype(np.float64): False, np.dtype(np.float32): True}  # dtype -> single precision?
 
 
 class _Readout:
@@ -374,14 +403,33 @@ class _Readout:
     r..r+c: each is a contiguous slice whose product also gives Σ_l x_l. That sum is NaN or
     ±inf whenever x holds a NaN or an inf (its weights are ones, so no BLAS can skip them as
     zeros, which a zeroed modality's rows of V would allow), so checking the few outputs
-    replaces a pass of ``np.isfinite`` over the frames; only a frame that fails is examined
-    again, to name the problem. The product is taken as ``WT @ blockᵀ`` on blocks of about
-    an L2 cache (:data:`PREDICT_BLOCK_BYTES`): a short-and-wide GEMM, which OpenBLAS ran
-    within 1.5× of one numpy pass over the frames, where ``X @ W`` with 3–8 columns was
-    1.4–2× slower (one BLAS thread; bench.py's prediction section has the rows).
+    replaces a pass of ``np.isfinite`` over the frames; only a chunk that fails is examined
+    again, to name the problem. The product is ``W @ blockᵀ`` per block of frames
+    (:data:`PREDICT_BLOCK_BYTES`, :data:`PREDICT_BLOCK_OUTPUTS`), written straight into a
+    chunk buffer (:data:`PREDICT_CHUNK_ROWS`): a short-and-wide GEMM, which OpenBLAS ran
+    within 1.2-1.6x of one numpy pass over the frames, where ``X @ W`` with 3-8 columns was
+    1.4-2x slower (one BLAS thread; bench.py's prediction section has the rows).
+
+    Single precision (``dtype=np.float32``). ``WT`` and ``bias`` are rounded to float32 once
+    (on first use), each block of frames is read as float32 (float64 frames are rounded into
+    a reused buffer) and multiplied by one sgemm; the bias is added in float32. Error bound,
+    for each output j of each frame x, against the exact ``y_j = Σ_l w_jl x_l + b_j`` of the
+    float64 read-out (w, b) and with u = 2⁻²⁴, γ_k = k u / (1 − k u) (Higham, *Accuracy and
+    Stability of Numerical Algorithms*, §3.1, Lemma 3.3)::
+
+        |ŷ_j − y_j| ≤ γ_{d+3} (Σ_l |w_jl| |x_l| + |b_j|) + 2⁻¹⁴⁹ (Σ_l (|w_jl| + |x_l|) + d + 1).
+
+    Each of the d terms carries the rounding of w_jl and of x_l to float32 and of their
+    product, and the d − 1 additions of the sum (in whatever order and blocking the BLAS
+    uses; an FMA only removes roundings) plus the bias addition round it at most d more
+    times: d + 3 factors (1 + δ), |δ| ≤ u; b_j carries two. The second term is gradual
+    underflow (a weight, frame entry or product below 2⁻¹²⁶ is rounded to a multiple of
+    2⁻¹⁴⁹; subnormal sums are exact); it is below 10⁻⁴⁴ for any sensible model. Relative
+    to |x|·|w| this is about (d + 3)·6e-8: 3e-5 at d = 500. The float64 default has the same
+    bound with u = 2⁻⁵³.
     """
 
-    __slots__ = ("WT", "bias", "parts", "r", "c", "mode", "V", "U", "intercept", "x_mean", "y_mean")
+    __slots__ = ("WT", "bias", "parts", "parts32", "r", "c", "mode", "V", "U", "intercept", "x_mean", "y_mean")
 
     def __init__(self, V: np.ndarray, U: np.ndarray, intercept: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray,
                  mode: str) -> None:
@@ -392,49 +440,83 @@ class _Readout:
         self.WT = np.empty((r + 1 + c, d))
         self.WT[:r], self.WT[r], self.WT[r + 1 :] = W_y.T, 1.0, V.T
         self.bias = np.concatenate([b_y, [0.0], intercept])
-        # Per output: (rows of WT, their offsets, the outputs kept, i.e. without the Σx row).
-        rows = {"controls": slice(0, r + 1), "scores": slice(r, None)}
-        keep = {"controls": slice(0, r), "scores": slice(1, None)}
-        self.parts = {k: (self.WT[rows[k]], self.bias[rows[k]], keep[k]) for k in ("controls", "scores")}
-        self.parts["terrain"] = self.parts["scores"]
         self.r, self.c, self.mode = r, c, mode
+        self.parts = self._split(self.WT, self.bias)
+        self.parts32: dict[str, tuple[np.ndarray, np.ndarray, slice]] | None = None  # built on first float32 use
         self.V, self.U, self.intercept, self.x_mean, self.y_mean = V, U, intercept, x_mean, y_mean
 
-    def apply(self, X: object, what: str, d: int) -> np.ndarray:
-        """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or one frame (d,)."""
+    def _split(self, WT: np.ndarray, bias: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray, slice]]:
+        """Per output: (rows of WT, their offsets, the outputs kept, i.e. without the Σx row)."""
+        r = self.r
+        rows = {"controls": slice(0, r + 1), "scores": slice(r, None)}
+        keep = {"controls": slice(0, r), "scores": slice(1, None)}
+        parts = {k: (WT[rows[k]], bias[rows[k]], keep[k]) for k in ("controls", "scores")}
+        parts["terrain"] = parts["scores"]
+        return parts
+
+    def _single(self) -> dict[str, tuple[np.ndarray, np.ndarray, slice]]:
+        if self.parts32 is None:
+            with np.errstate(over="ignore"):
+                WT, bias = self.WT.astype(np.float32), self.bias.astype(np.float32)
+            if not (np.isfinite(WT).all() and np.isfinite(bias).all()):
+                raise DataError("the model's weights exceed float32's range (3.4e38); predict with dtype=np.float64")
+            self.parts32 = self._split(WT, bias)
+        return self.parts32
+
+    def apply(self, X: object, what: str, d: int, dtype: object = np.float64) -> np.ndarray:
+        """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or
+        one frame (d,), in ``dtype`` (float64 or float32) arithmetic."""
+        try:
+            single = _PRECISIONS[np.dtype(dtype)]
+        except (TypeError, KeyError):
+            raise ValueError(f"dtype must be np.float64 or np.float32, got {dtype!r}") from None
         X = _frames(X, d)
-        W, b, keep = self.parts[what]
+        W, b, keep = self._single()[what] if single else self.parts[what]
         if X.ndim == 1 or X.shape[0] == 1:
             # One frame: BLAS's gemv called directly computes W x + b in one call and, unlike
             # numpy's products, raises no floating-point warnings (inf · 0 or an overflow are
             # refused just below); np.errstate around a numpy product cost more than the product.
-            out = _gemv(1.0, W.T, X.reshape(-1), beta=1.0, y=b, trans=1)
+            x = X.reshape(-1)
+            if x.dtype != W.dtype:
+                with np.errstate(over="ignore"):  # float64 beyond float32's range: inf, refused below
+                    x = x.astype(W.dtype)
+            out = (_sgemv if single else _gemv)(1.0, W.T, x, beta=1.0, y=b, trans=1)
             if not np.isfinite(out).all():
-                _refuse(X, 0)
+                _refuse(X, 0, W.dtype)
             out = np.argmax(out[keep]) if what == "terrain" else out[keep]
             return out if X.ndim == 1 else out[None]
         # inf · 0 and overflows are refused with a DataError below, not also warned about.
         with np.errstate(over="ignore", invalid="ignore"):
-            return self._apply_blocks(X, W, b, keep, what == "terrain")
+            return _apply_blocks(X, W, b, keep, what == "terrain")
 
-    def _apply_blocks(self, X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terrain: bool) -> np.ndarray:
-        d = X.shape[1]
-        n, step = X.shape[0], max(1, PREDICT_BLOCK_BYTES // (8 * d))
-        result = np.empty(n, dtype=np.intp) if terrain else np.empty((n, len(b) - 1))
-        # float32 frames are widened one block at a time into one buffer (numpy's mixed-type
-        # product widened each block into a fresh array, 2-8x slower than the float64 frames).
-        wide = np.empty((min(step, n), d)) if X.dtype != np.float64 else None
-        for a in range(0, n, step):
-            block = X[a : a + step]
-            if wide is not None:
-                np.copyto(wide[: len(block)], block)
-                block = wide[: len(block)]
-            out = W @ block.T
-            out += b[:, None]
-            if not np.isfinite(out).all():
-                _refuse(X[a : a + step], a)
-            result[a : a + step] = np.argmax(out[keep], axis=0) if terrain else out[keep].T
-        return result
+
+def _apply_blocks(X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terrain: bool) -> np.ndarray:
+    """``W @ blockᵀ + b`` over X's rows, in W's type, the Σx row checked per chunk."""
+    (n, d), m = X.shape, W.shape[0]
+    step = max(1, min(PREDICT_BLOCK_BYTES // (W.itemsize * d), PREDICT_BLOCK_OUTPUTS // m, 10**6 // (m * d)))
+    chunk = step * max(1, PREDICT_CHUNK_ROWS // step)
+    result = np.empty(n, dtype=np.intp) if terrain else np.empty((n, m - 1), dtype=W.dtype)
+    buf = np.empty((m, min(chunk, n)), dtype=W.dtype)
+    # Frames of another type than W's are converted one block at a time into one buffer
+    # (numpy's mixed-type product converted each block into a fresh array, 2-8x slower).
+    conv = np.empty((min(step, n), d), dtype=W.dtype) if X.dtype != W.dtype else None
+    for a in range(0, n, chunk):
+        rows = min(chunk, n - a)
+        for j in range(0, rows, step):
+            block = X[a + j : a + j + step]
+            if conv is not None:
+                np.copyto(conv[: len(block)], block)
+                block = conv[: len(block)]
+            np.matmul(W, block.T, out=buf[:, j : j + len(block)])
+        out = buf[:, :rows]
+        out += b[:, None]
+        if not np.isfinite(out).all():
+            _refuse(X[a : a + rows], a, W.dtype)
+        if terrain:
+            np.argmax(out[keep], axis=0, out=result[a : a + rows])
+        else:
+            np.copyto(result[a : a + rows], out[keep].T)
+    return result
 
 
 def _frames(X: object, d: int) -> np.ndarray:
@@ -458,12 +540,13 @@ def _frames(X: object, d: int) -> np.ndarray:
     return X
 
 
-def _refuse(block: np.ndarray, first_row: int) -> None:
-    """Name what made a block's outputs non-finite: NaN / inf frames, or an overflow."""
+def _refuse(block: np.ndarray, first_row: int, dtype: np.dtype) -> None:
+    """Name what made a block's outputs non-finite: NaN / inf frames, or an overflow of ``dtype``."""
     finite = np.isfinite(block)
     if not finite.all():
         rows = np.flatnonzero(~finite.all(axis=-1)) if block.ndim == 2 else np.zeros(1, int)
         where = f" (first in row {first_row + int(rows[0])})" if block.ndim == 2 else ""
         raise DataError(f"X contains {int(finite.size - np.count_nonzero(finite))} NaN or Inf value(s){where}")
-    raise DataError("X has entries so large that the predictions overflow float64; rescale it as the training "
-                    "features were")
+    hint = "" if dtype == np.float64 else " or predict with dtype=np.float64"
+    raise DataError(f"X has entries so large that the predictions overflow {np.dtype(dtype).name}; rescale it as the "
+                    f"training features were{hint}")

@@ -1,10 +1,13 @@
 """Prediction (issue 9): the fused read-out against the two-step formula, one frame, float32
-frames read as they are, blocks, and the validation that the fused finite check replaces."""
+frames read as they are, blocks and chunks, the validation that the fused finite check
+replaces, and the opt-in float32 arithmetic against its error bound."""
 
 import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import convexterrain as ct
 import convexterrain.estimators as est_module
@@ -36,6 +39,7 @@ def _reference(est, X):
 
 def test_batch_prediction_equals_the_two_step_formula(fitted, ds, monkeypatch):
     monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 7)  # 7 rows: 43 blocks, the last one short
+    monkeypatch.setattr(est_module, "PREDICT_CHUNK_ROWS", 20)  # chunks of 2 blocks (14 rows), the last one 6 rows
     Y_ref, S_ref = _reference(fitted, ds.X)
     np.testing.assert_allclose(fitted.predict(ds.X), Y_ref, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(fitted.decision_function(ds.X), S_ref, rtol=1e-12, atol=1e-12)
@@ -90,6 +94,7 @@ def test_non_finite_frames_are_refused_even_in_a_zeroed_modality(sparse_model, d
     # of the fused read-out sees the value anyway.
     est, col = sparse_model
     monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 50)
+    monkeypatch.setattr(est_module, "PREDICT_CHUNK_ROWS", 100)  # row 123 is in the second chunk
     X = ds.X.copy()
     X[123, col] = bad
     for method in (est.predict, est.decision_function, est.predict_terrain):
@@ -99,6 +104,11 @@ def test_non_finite_frames_are_refused_even_in_a_zeroed_modality(sparse_model, d
             method(X[123])
         with pytest.raises(ct.DataError, match="NaN or Inf"):
             method(X.astype(np.float32))
+        for frames in (X, X.astype(np.float32)):  # single precision, from float64 and float32 frames
+            with pytest.raises(ct.DataError, match=r"1 NaN or Inf value\(s\) \(first in row 123\)"):
+                method(frames, dtype=np.float32)
+            with pytest.raises(ct.DataError, match=r"1 NaN or Inf value\(s\)$"):
+                method(frames[123], dtype=np.float32)
 
 
 def test_overflowing_and_malformed_frames_are_refused(fitted, ds):
@@ -117,3 +127,127 @@ def test_the_read_out_follows_reassigned_attributes(ds):
     np.testing.assert_allclose(est.predict(ds.X), 2.0 * before, rtol=1e-12, atol=1e-12)
     est.fit(ds.X[:150], ds.Y[:150], ds.terrain[:150])
     np.testing.assert_allclose(est.predict(ds.X), _reference(est, ds.X)[0], rtol=1e-12, atol=1e-12)
+
+
+# ------------------------------------------------------------------ float32 arithmetic
+U32 = 2.0**-24
+TINY32 = 2.0**-149  # float32's smallest subnormal
+
+
+def _gamma(k, u):
+    return k * u / (1 - k * u)
+
+
+def _read_out(est):
+    """(W (d, r + c), b): the controls' and the scores' weights of the float64 read-out, from the
+    fitted attributes (not from the estimator's own read-out)."""
+    W_y = est.V_ @ est.U_
+    b_y = est.y_mean_ - est.x_mean_ @ W_y if est._intercept_mode() == "centre" else est.intercept_ @ est.U_
+    return np.hstack([W_y, est.V_]), np.concatenate([b_y, est.intercept_])
+
+
+def _bound(W, b, X):
+    """The documented bound of |float32 − exact| per output, plus float64's own (|float64 − exact|),
+    so that it bounds |float32 − float64|."""
+    X = np.asarray(X, dtype=np.float64)
+    d, absW = W.shape[0], np.abs(W)
+    mag = np.abs(X) @ absW + np.abs(b)
+    underflow = TINY32 * (np.abs(X).sum(axis=-1, keepdims=X.ndim == 2) + absW.sum(axis=0) + d + 1)
+    return (_gamma(d + 3, U32) + _gamma(d + 3, 2.0**-53)) * mag + underflow
+
+
+def _near_ties(est, X, rng):
+    """Frames moved so that the two best float64 scores are equal up to rounding (the labels
+    that float32 may legitimately flip)."""
+    S = X @ est.V_ + est.intercept_
+    top = np.argsort(S, axis=1)[:, -2:]
+    Xt = X.copy()
+    for i in rng.choice(len(X), size=len(X) // 3, replace=False):
+        k1, k2 = top[i]
+        g = est.V_[:, k1] - est.V_[:, k2]
+        Xt[i] -= (S[i, k1] - S[i, k2]) / (g @ g) * g
+    return Xt
+
+
+def test_float32_arithmetic_is_within_its_bound_and_labels_differ_only_below_it(fitted, ds, monkeypatch):
+    monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 4 * 14 * 9)  # float32 blocks of 9 rows
+    monkeypatch.setattr(est_module, "PREDICT_CHUNK_ROWS", 40)
+    rng = np.random.default_rng(5)
+    X = np.vstack([ds.X, _near_ties(fitted, ds.X, rng), 1e3 * rng.standard_normal((100, ds.X.shape[1]))])
+    W, b = _read_out(fitted)
+    r = fitted.U_.shape[1]
+    for frames in (X.astype(np.float32), X):  # float32 frames; float64 frames rounded per block
+        exact = frames.astype(np.float64)  # the float32 frames' values (for float64 frames: X itself)
+        y64, s64 = fitted.predict(frames), fitted.decision_function(frames)
+        y32, s32 = fitted.predict(frames, dtype=np.float32), fitted.decision_function(frames, dtype="float32")
+        assert y32.dtype == s32.dtype == np.float32 and y64.dtype == np.float64 and y32.flags.c_contiguous
+        bound = _bound(W, b, exact)
+        err = np.abs(np.hstack([y32, s32]).astype(np.float64) - np.hstack([y64, s64]))
+        assert np.all(err <= bound), float(np.max(err / bound))
+        assert 0 < err.max() and np.max(err / bound) > 1e-3  # float32 arithmetic really ran; the bound is not vacuous
+        labels32, labels64 = fitted.predict_terrain(frames, dtype=np.float32), fitted.predict_terrain(frames)
+        s_sorted = np.sort(s64, axis=1)
+        margin = s_sorted[:, -1] - s_sorted[:, -2]
+        flippable = margin <= 2 * bound[:, r:].max(axis=1)  # the two best classes' errors together
+        assert flippable.sum() >= 50 and (~flippable).sum() >= 300  # both cases occur
+        np.testing.assert_array_equal(labels32[~flippable], labels64[~flippable])
+        # one frame, (d,) and (1, d): the same float32 gemv answer within the same bound
+        for i in (0, 350, 650):
+            e1 = np.abs(fitted.predict(frames[i], dtype=np.float32).astype(float) - y64[i])
+            assert np.all(e1 <= bound[i, :r]) and fitted.predict(frames[i : i + 1], dtype=np.float32).shape == (1, r)
+            if not flippable[i]:
+                assert fitted.predict_terrain(frames[i], dtype=np.float32) == labels64[i]
+
+
+@settings(deadline=None, max_examples=40)
+@given(seed=st.integers(0, 2**32 - 1), d=st.integers(1, 700), n=st.integers(1, 40),
+       w_exp=st.integers(-44, 14), x_exp=st.integers(-8, 14), cancel=st.booleans())
+def test_float32_bound_holds_over_scales_sizes_and_cancellation(seed, d, n, w_exp, x_exp, cancel):
+    # The read-out alone, on random weights spanning float32's range down to its subnormals
+    # (w_exp ≤ -38) and on frames whose products cancel (sums near 0, where only the bound's
+    # absolute scale |x|·|w| is meaningful).
+    rng = np.random.default_rng(seed)
+    c, r = 3, 2
+    V = rng.standard_normal((d, c)) * 10.0 ** rng.uniform(w_exp - 1, w_exp + 1, (d, 1))
+    U = rng.standard_normal((c, r))
+    intercept = rng.standard_normal(c) * 10.0**w_exp
+    X = rng.standard_normal((n, d)) * 10.0 ** rng.uniform(x_exp - 1, x_exp + 1, (1, d))
+    if cancel and d > 1:
+        X[:, -1] = -(X[:, :-1] @ V[:-1, 0]) / V[-1, 0]  # score 0 is Σ w x = 0 up to rounding
+    X = X.astype(np.float32).astype(np.float64)
+    ro = est_module._Readout(V, U, intercept, np.zeros(d), np.zeros(r), "bias")
+    W = np.hstack([V @ U, V])
+    b = np.concatenate([intercept @ U, intercept])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no floating-point warning escapes either path
+        got = np.hstack([ro.apply(X, "controls", d, np.float32), ro.apply(X, "scores", d, np.float32)])
+        ref = np.hstack([ro.apply(X, "controls", d), ro.apply(X, "scores", d)])
+    assert np.all(np.abs(got.astype(np.float64) - ref) <= _bound(W, b, X))
+
+
+def test_float32_refusals(fitted, ds):
+    x = ds.X[0].copy()
+    for bad in (np.int64, "float16", np.complex64, "f8x"):
+        with pytest.raises(ValueError, match="dtype must be np.float64 or np.float32"):
+            fitted.predict(ds.X, dtype=bad)
+    big = np.full_like(ds.X[:5], 1e39)  # finite in float64, beyond float32's range
+    for frames in (big, big[0]):
+        with pytest.raises(ct.DataError, match="overflow float32.*dtype=np.float64"):
+            fitted.predict(frames, dtype=np.float32)
+    assert np.isfinite(fitted.predict(big)).all()  # float64 arithmetic is unaffected
+    x[:] = 3e38  # float32 frames whose products overflow float32
+    with pytest.raises(ct.DataError, match="overflow float32"):
+        fitted.predict(np.vstack([x, x]).astype(np.float32), dtype=np.float32)
+    est = ct.TRAL(solver="fast", modality_sizes=ds.modality_sizes).fit(ds.X, ds.Y, ds.terrain)
+    est.U_ = est.U_ * 1e300  # weights beyond float32's range: refused, not turned into inf
+    with pytest.raises(ct.DataError, match="weights exceed float32's range"):
+        est.predict(ds.X, dtype=np.float32)
+
+
+def test_float32_frames_from_a_memmap(fitted, ds, tmp_path):
+    path = tmp_path / "frames.npy"
+    np.save(path, ds.X.astype(np.float32))
+    frames = np.load(path, mmap_mode="r")
+    got = fitted.predict(frames, dtype=np.float32)
+    ref = fitted.predict(np.asarray(frames))
+    assert np.all(np.abs(got - ref) <= _bound(*_read_out(fitted), frames)[:, : ref.shape[1]])
