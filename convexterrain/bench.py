@@ -415,46 +415,96 @@ def _two_step_predict(model: TRAL, X: np.ndarray) -> np.ndarray:
     return (X @ model.V_ + model.intercept_) @ model.U_
 
 
+def _interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Median seconds of each function, run in turn ``repeats`` times (so that every row of a
+    ratio saw the same load on a shared machine)."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return {name: statistics.median(ts) for name, ts in times.items()}
+
+
+def _peak_mb(fn: Callable[[], object]) -> float:
+    tracemalloc.start()
+    fn()
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    return peak
+
+
+def _load() -> str:
+    try:
+        import os
+
+        return f"{os.getloadavg()[0]:.1f}"
+    except OSError:  # pragma: no cover
+        return "?"
+
+
+def _batch_section(title: str, frames: np.ndarray, fns: dict[str, Callable[[], object]], repeats: int,
+                   traced: tuple[str, ...]) -> list[Row]:
+    """Rows of batch prediction against the read bound ``frames.sum()`` (one plain numpy pass
+    over the same frames: nothing that reads them can be faster), all run in turn."""
+    ref = f"read bound: frames.sum(), {frames.dtype}"
+    n, gb = frames.shape[0], frames.nbytes / 1e9
+    before = _load()
+    times = _interleaved({ref: frames.sum, **fns}, repeats)
+    entries = [(ref, times[ref], float("nan"), 0.0,
+                f"{gb:.2f} GB at {gb / times[ref]:.3g} GB/s; load average {before} → {_load()} on this machine")]
+    for name in fns:
+        peak = _peak_mb(fns[name]) if name in traced else 0.0
+        entries.append((name, times[name], float("nan"), peak, f"{n / times[name]:.3g} frames/s"))
+    return _finish(title, entries, ref)
+
+
 def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: str = "") -> list[Row]:
-    """Batch throughput and single-frame latency of ``TRAL.predict`` against the bare
-    product ``X @ W + b`` and against one plain numpy pass over the same frames (``X.sum()``:
-    the memory-bandwidth bound of anything that reads them), float64 and float32 frames."""
+    """Batch throughput of ``TRAL.predict`` in float64 and float32 arithmetic, each as a ratio
+    to the read bound of its frames measured in turn with it (float64 frames, then float32
+    frames), beside the bare product ``X @ W + b``; and single-frame latency."""
     ds = make_tral_instance(n=2000, modality_sizes=sizes, n_classes=5, n_controls=2, n_informative=4, seed=0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExistenceWarning)
         model = TRAL(solver="fast", tol=1e-6).fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
     d = ds.X.shape[1]
     W, b = model.V_ @ model.U_, model.intercept_ @ model.U_
+    W32, b32 = W.astype(np.float32), b.astype(np.float32)
+    f32, head = np.float32, f"d = {d}{label}, r = 2, c = 5, {n_frames} frames"
     f64 = np.random.default_rng(1).standard_normal((n_frames, d))
-    gb = f64.nbytes / 1e9
-    entries = []
-    t_ref, _, peak = _measure(lambda: model.predict(f64), repeats)
-    entries.append((f"TRAL.predict, {n_frames} frames, float64", t_ref, float("nan"), peak,
-                    f"{n_frames / t_ref:.3g} frames/s"))
-    t, _, _ = _measure(lambda: f64 @ W + b, repeats)
-    entries.append(("x @ W + b (no validation), float64", t, float("nan"), 0.0, f"{n_frames / t:.3g} frames/s"))
-    t, _, _ = _measure(lambda: _two_step_predict(model, f64), 1)
-    entries.append(("previous predict: validation + (XV + b)U, float64", t, float("nan"), 0.0,
-                    f"{n_frames / t:.3g} frames/s"))
-    t, _, _ = _measure(f64.sum, repeats)
-    entries.append(("read bound: frames.sum(), float64", t, float("nan"), 0.0, f"{gb:.2f} GB at {gb / t:.3g} GB/s"))
-    f32 = f64.astype(np.float32)
+    rows = _batch_section(f"prediction, float64 frames, {head}", f64, {
+        "TRAL.predict": lambda: model.predict(f64),
+        "TRAL.predict_terrain": lambda: model.predict_terrain(f64),
+        "TRAL.predict(dtype=float32) (frames rounded per block)": lambda: model.predict(f64, dtype=f32),
+        "x @ W + b (no validation)": lambda: f64 @ W + b,
+    }, repeats, traced=("TRAL.predict",))
+    t0 = time.perf_counter()
+    _two_step_predict(model, f64)
+    t = time.perf_counter() - t0
+    rows.append(Row(rows[0].section, "previous predict: validation + (XV + b)U", t, t / rows[0].seconds,
+                    rows[0].method, float("nan"), None, 0.0, f"{n_frames / t:.3g} frames/s (one run)"))
+    frames32 = f64.astype(np.float32)
     f64 = None  # free the float64 frames before timing the float32 ones
-    t, _, peak = _measure(lambda: model.predict(f32), repeats)
-    entries.append((f"TRAL.predict, {n_frames} frames, float32", t, float("nan"), peak,
-                    f"{n_frames / t:.3g} frames/s"))
-    t, _, _ = _measure(f32.sum, repeats)
-    entries.append(("read bound: frames.sum(), float32", t, float("nan"), 0.0,
-                    f"{gb / 2:.2f} GB at {gb / 2 / t:.3g} GB/s"))
-    f32 = None
+    rows += _batch_section(f"prediction, float32 frames, {head}", frames32, {
+        "TRAL.predict(dtype=float32)": lambda: model.predict(frames32, dtype=f32),
+        "TRAL.predict_terrain(dtype=float32)": lambda: model.predict_terrain(frames32, dtype=f32),
+        "TRAL.predict (float64 arithmetic, the default)": lambda: model.predict(frames32),
+        "x @ W + b in float32 (no validation)": lambda: frames32 @ W32 + b32,
+    }, repeats, traced=("TRAL.predict(dtype=float32)",))
+    frames32 = None
     x = np.random.default_rng(2).standard_normal(d)
-    one = x[None]
+    one, x32 = x[None], x.astype(np.float32)
     k = 2000  # calls per timed run; the note adds the fastest of the runs (the least disturbed)
+    entries = []
     for name, fn, note in [
+        ("x @ W + b, one frame", lambda: x @ W + b, "no validation"),
         ("TRAL.predict, one frame (d,)", lambda: model.predict(x), "validation included"),
         ("TRAL.predict, one frame (1, d)", lambda: model.predict(one), "validation included"),
+        ("TRAL.predict(dtype=float32), one float32 frame (d,)", lambda: model.predict(x32, dtype=f32),
+         "validation included"),
+        ("TRAL.predict_terrain, one frame (d,)", lambda: model.predict_terrain(x), "validation included"),
         ("previous predict, one frame (1, d)", lambda: _two_step_predict(model, one), ""),
-        ("x @ W + b, one frame", lambda: x @ W + b, "no validation"),
     ]:
         runs = []
         for _ in range(7):
@@ -465,7 +515,7 @@ def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: st
         t = statistics.median(runs)
         entries.append((name, t, float("nan"), 0.0,
                         f"{t * 1e6:.3g} µs (fastest run {min(runs) * 1e6:.3g} µs){'; ' + note if note else ''}"))
-    return _finish(f"prediction, d = {d}{label}, r = 2", entries, f"TRAL.predict, {n_frames} frames, float64")
+    return rows + _finish(f"prediction, one frame, d = {d}{label}, r = 2", entries, "x @ W + b, one frame")
 
 
 def machine() -> str:

@@ -14,6 +14,7 @@ data as given. The solvers are unchanged: every treatment is a transformation of
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 
@@ -481,10 +482,16 @@ class _Readout:
                 with np.errstate(over="ignore"):  # float64 beyond float32's range: inf, refused below
                     x = x.astype(W.dtype)
             out = (_sgemv if single else _gemv)(1.0, W.T, x, beta=1.0, y=b, trans=1)
-            if not np.isfinite(out).all():
+            # A Python list of the 3-8 outputs: np.isfinite(out).all() and np.argmax cost ~1-3 µs
+            # each on so few values, 40 % of a one-frame prediction; this is ~0.4 µs.
+            values = out.tolist()
+            if not all(map(math.isfinite, values)):
                 _refuse(X, 0, W.dtype)
-            out = np.argmax(out[keep]) if what == "terrain" else out[keep]
-            return out if X.ndim == 1 else out[None]
+            if what == "terrain":
+                scores = values[keep]
+                best = scores.index(max(scores))  # the first largest, as np.argmax
+                return best if X.ndim == 1 else np.array([best])
+            return out[keep] if X.ndim == 1 else out[None, keep]
         # inf · 0 and overflows are refused with a DataError below, not also warned about.
         with np.errstate(over="ignore", invalid="ignore"):
             return _apply_blocks(X, W, b, keep, what == "terrain")
