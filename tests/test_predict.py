@@ -47,6 +47,16 @@ def test_batch_prediction_equals_the_two_step_formula(fitted, ds, monkeypatch):
     assert fitted.predict(ds.X).flags.c_contiguous and fitted.predict(ds.X).shape == (300, 2)
 
 
+@pytest.mark.parametrize("c", [1, 2, 5, 9])
+def test_terrain_argmax_takes_the_first_of_tied_classes_as_numpy(c):
+    S = np.random.default_rng(c).integers(-2, 3, (c, 500)).astype(np.float32)  # many exact ties
+    S[:, 0] = 0.0
+    S[0, 1], S[-1, 1] = -0.0, 0.0  # -0 and +0 tie
+    out = np.empty(500, dtype=np.intp)
+    est_module._first_argmax(S, out)
+    np.testing.assert_array_equal(out, np.argmax(S, axis=0))
+
+
 def test_one_frame_is_a_1d_input(fitted, ds):
     x = ds.X[17]
     Y_ref, S_ref = _reference(fitted, ds.X[17:18])
