@@ -384,7 +384,7 @@ def modality_importance(V: np.ndarray, U: np.ndarray, modality_sizes: Sequence[i
 PREDICT_BLOCK_BYTES = 2**19
 #: At most this many outputs (rows × outputs per frame) per block. OpenBLAS (0.3.31, AVX-512
 #: kernels) multiplies the frames without packing them only when rows × outputs ≤ 1200 and
-#: rows × outputs × d ≤ 10⁶ (its small-matrix kernel for ``W @ blockᵀ``); above that, 1000
+#: rows × outputs × d ≤ 10⁶ (its small-matrix kernel for ``W @ blockᵀ``); above that, 10⁶
 #: frames at d = 500 took up to 4x longer (one BLAS thread, float32, 6 outputs: 0.22 s for
 #: 128-row blocks, 0.91 s for 256). Other BLAS builds are merely not helped by the cap.
 PREDICT_BLOCK_OUTPUTS = 1152
