@@ -12,20 +12,22 @@ from the same start reached F = 108.53936 with the gap stuck at 1.5e-2, the bias
 held at 1e-9 while its gradient was 10 % outside the λ1-ball.
 
 Method. Split both norms off the smooth part (Boyd et al. 2011, §6.4, with two
-consensus constraints):
+consensus constraints), with Û = U/‖U‖₂ so that both constraints have the scale of V:
 
-    min q(V) + λ1 R(W1) + λ2 Σ_j ‖W2^j‖_F   subject to  V = W1,  VU = W2.
+    min q(V) + λ1 R(W1) + λ2 ‖U‖₂ Σ_j ‖W2^j‖_F   subject to  V = W1,  VÛ = W2
 
-With the scaled duals Λ1 (d × c), Λ2 (d × r) and penalty ρ, one iteration is
+(the same problem: ‖V^jU‖_F = ‖U‖₂ ‖V^jÛ‖_F). With the scaled duals Λ1 (d × c), Λ2 (d × r)
+and penalty ρ, one iteration is
 
-* V-update: 2GVM + ρ1 V + ρ2 V UUᵀ = 2B + ρ1 (W1 − Λ1) + ρ2 (W2 − Λ2) Uᵀ, where M = I + UUᵀ
+* V-update: 2GVM + ρ1 V + ρ2 V ÛÛᵀ = 2B + ρ1 (W1 − Λ1) + ρ2 (W2 − Λ2) Ûᵀ, where M = I + UUᵀ
   (ρ1 = ρ when λ1 > 0, else 0; ρ2 likewise). In the eigenbases G = Q diag(w) Qᵀ and
-  UUᵀ = P diag(s²) Pᵀ this is an elementwise division by 2w_k(1 + s_l²) + ρ1 + ρ2 s_l²,
+  UUᵀ = P diag(s²) Pᵀ this is an elementwise division by 2w_k(1 + s_l²) + ρ1 + ρ2 s_l²/‖U‖₂²,
   exact for every G (a zero divisor only meets a zero right-hand side: B lies in
-  range(G), and the ρ-terms vanish with their divisor);
+  range(G), and the ρ-terms vanish with their divisor; divisors at G's rounding level
+  are cut as in G⁺);
 * W1 = block soft-threshold of V + Λ1 at λ1/ρ ((modality, class) blocks, the prox of R);
-* W2 = Frobenius soft-threshold of VU + Λ2 at λ2/ρ (modality row blocks, the prox of A);
-* Λ1 += V − W1, Λ2 += VU − W2.
+* W2 = Frobenius soft-threshold of VÛ + Λ2 at λ2‖U‖₂/ρ (modality row blocks, the prox of A);
+* Λ1 += V − W1, Λ2 += VÛ − W2.
 
 Every piece is closed form and costs two d × d × c rotations, so an iteration is about
 a millisecond at d = 562. ρ follows residual balancing (Boyd et al. §3.4.1: ×2 or ÷2
@@ -42,8 +44,10 @@ M = I) is supported, but BCD with its Newton polish is the faster there and is u
 Stopping and zeros. The point returned is W1 when λ1 > 0: its (modality, class) zero
 blocks are exact, from the soft-threshold. With λ1 = 0 it is V with the rows of every
 modality whose W2^j is zero projected onto the null space of Uᵀ, so that V^jU is zero to
-rounding. The gap is :func:`~.fast_gap.v_step_gap` at that point with Γ = ρΛ2, the A-part
-of the dual that ADMM converges to; it is sound whatever Γ is.
+rounding. The gap is :func:`~.fast_gap.v_step_gap` at that point with Γ = ρΛ2/‖U‖₂, the
+A-part of the dual that ADMM converges to; it is sound whatever Γ is. Once the zero pattern
+is the same at two gap checks, Newton's method on it (:mod:`.fast_newton`) is tried once and
+its point returned only when it certifies.
 """
 
 from __future__ import annotations
