@@ -56,10 +56,13 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
    FISTA's own Newton polish of the V-step alone is skipped while the joint step applies and
    the V-step target is loose (it cost as much as a joint step and only served that target).
 
-Rejected: ADMM or Douglas–Rachford for the V-step in the eigenbasis of G (every prox
+Not used where G is positive definite: ADMM for the V-step in the eigenbasis of G (every prox
 closed form, but the rate depends on the penalty parameter against the spread of G's
-spectrum, and each iteration costs two d × d rotations); working sets and screening
-(at the paper's λ nothing is zero, so they would not shorten anything there).
+spectrum, and each iteration costs two d × d rotations; on the small histogram designs of
+tests/solvers/test_fast_rank_deficient.py with λ1 > 0 it took 425–1225 iterations where FISTA
+with its polish took 10). On a singular G it is the V-step (:mod:`.fast_admm` says why).
+Rejected: working sets and screening (at the paper's λ nothing is zero, so they would not
+shorten anything there; measured neutral on the λ path).
 
 Everything works on G = XᵀX, XᵀZ, XᵀY, ‖Z‖², ‖Y‖² (:mod:`convexterrain.tral.datafit`):
 after one pass over the data (or the chunked accumulation of
