@@ -37,12 +37,11 @@ from ..tral.datafit import UStepDatafit, VStepDatafit
 from ..tral.groups import group_sq_norms, modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.prox import project_frobenius_balls, secular_root
+from .linalg import cholesky_or_eigh
 
 # Relative eigenvalue below which a direction of a Gram matrix is treated as its null
 # space. The gap stays sound whatever the cut-off: what is cut goes into κ.
 _RANK_RTOL = 1e-12
-# Relative Cholesky pivot below which the Gram matrix is treated as singular (as in linalg.solve_psd).
-_PIVOT_RTOL = 1e-7
 # Relative block norm at or below which a block of VU counts as zero when a dual point is built.
 ZERO_RTOL = 1e-9
 
@@ -51,18 +50,12 @@ class GramFactor:
     """G⁻¹ (Cholesky) or G⁺ with the projector onto range(G) (eigendecomposition), once."""
 
     def __init__(self, G: np.ndarray) -> None:
-        self.chol = None
         self.basis = None
         self._G, self._eig = G, None
-        try:
-            L, low = scipy.linalg.cho_factor(G, lower=True, check_finite=False)
-            piv = np.abs(np.diag(L))
-            if piv.size and piv.min() > _PIVOT_RTOL * piv.max():
-                self.chol = (L, low)
-                return
-        except np.linalg.LinAlgError:
-            pass
-        w, Q = np.linalg.eigh(0.5 * (G + G.T))
+        self.chol, eig = cholesky_or_eigh(G)
+        if self.chol is not None:
+            return
+        w, Q = eig
         keep = w > max(float(w.max(initial=0.0)), 0.0) * _RANK_RTOL
         self.basis, self.evals = Q[:, keep], w[keep]
         self._eig = (np.maximum(w, 0.0), Q)
@@ -74,7 +67,7 @@ class GramFactor:
     @property
     def eig(self) -> tuple[np.ndarray, np.ndarray]:
         """(max(w, 0), Q) with G = Q diag(w) Qᵀ (held when G is singular, else computed once)."""
-        if getattr(self, "_eig", None) is None:
+        if self._eig is None:
             w, Q = np.linalg.eigh(0.5 * (self._G + self._G.T))
             self._eig = (np.maximum(w, 0.0), Q)
         return self._eig

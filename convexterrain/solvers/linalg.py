@@ -50,6 +50,24 @@ def check_guards(eps: float, ridge: float = 0.0) -> None:
         raise DataError(f"ridge must be a finite number >= 0, got {ridge!r}")
 
 
+def cholesky_or_eigh(K: np.ndarray) -> tuple[tuple | None, tuple[np.ndarray, np.ndarray] | None]:
+    """(Cholesky factor, None) of symmetric PSD K when it is well positive definite (every pivot
+    above ``_PIVOT_RTOL`` of the largest), else (None, (w, Q)): the eigendecomposition of
+    (K + Kᵀ)/2, from which the callers build their pseudo-inverses (each with its own cut-off).
+
+    Shared by :func:`solve_psd`, ``mm``'s PCG preconditioner blocks and the ``fast`` solver's
+    :class:`~convexterrain.solvers.fast_gap.GramFactor`.
+    """
+    try:
+        L, low = scipy.linalg.cho_factor(K, lower=True, check_finite=False)
+        piv = np.abs(np.diag(L))
+        if piv.size and piv.min() > _PIVOT_RTOL * piv.max():
+            return (L, low), None
+    except np.linalg.LinAlgError:
+        pass
+    return None, np.linalg.eigh(0.5 * (K + K.T))
+
+
 def solve_psd(K: np.ndarray, B: np.ndarray, rcond: float = PSD_RCOND) -> np.ndarray:
     """Solve K x = B for symmetric positive semi-definite K.
 
@@ -71,15 +89,11 @@ def solve_psd(K: np.ndarray, B: np.ndarray, rcond: float = PSD_RCOND) -> np.ndar
     scale = np.where(diag > 0, 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0)), 1.0)
     Ks = K * scale[:, None] * scale[None, :]
     Bs = B * (scale[:, None] if B.ndim == 2 else scale)
-    try:
-        L, low = scipy.linalg.cho_factor(Ks, lower=True, check_finite=False)
-        piv = np.abs(np.diag(L))
-        if piv.min() > _PIVOT_RTOL * piv.max():
-            Y = scipy.linalg.cho_solve((L, low), Bs, check_finite=False)
-            return Y * (scale[:, None] if B.ndim == 2 else scale)
-    except np.linalg.LinAlgError:
-        pass
-    w, Q = np.linalg.eigh(0.5 * (Ks + Ks.T))
+    chol, eig = cholesky_or_eigh(Ks)
+    if chol is not None:
+        Y = scipy.linalg.cho_solve(chol, Bs, check_finite=False)
+        return Y * (scale[:, None] if B.ndim == 2 else scale)
+    w, Q = eig
     keep = w > max(w.max(initial=0.0), 0.0) * rcond
     Y = Q[:, keep] @ ((Q[:, keep].T @ Bs) / (w[keep][:, None] if B.ndim == 2 else w[keep]))
     return Y * (scale[:, None] if B.ndim == 2 else scale)

@@ -39,11 +39,11 @@ from ..tral.problem import TRALProblem
 from .base import Solver
 from .fast_gap import Gap, GramFactor, u_step_gap, v_step_gap
 from .linalg import (
-    _PIVOT_RTOL,
     DENSE_MEMORY_BUDGET,
     PSD_RCOND,
     check_dense_budget,
     check_guards,
+    cholesky_or_eigh,
     solve_psd,
 )
 from .result import SolverResult
@@ -97,16 +97,10 @@ class _PreconditionerBlock:
     by 10³ in 20 iterations (d > n, no penalty) until rounding moved F."""
 
     def __init__(self, P: np.ndarray) -> None:
-        self.chol = None
-        try:
-            L, low = scipy.linalg.cho_factor(P, lower=True, check_finite=False)
-            piv = np.abs(np.diag(L))
-            if piv.min() > _PIVOT_RTOL * piv.max():
-                self.chol = (L, low)
-                return
-        except np.linalg.LinAlgError:
-            pass
-        w, Q = np.linalg.eigh(0.5 * (P + P.T))
+        self.chol, eig = cholesky_or_eigh(P)
+        if self.chol is not None:
+            return
+        w, Q = eig
         keep = w > max(float(w.max(initial=0.0)), 0.0) * PSD_RCOND
         self.Q, self.inv = Q[:, keep], 1.0 / w[keep]
 
