@@ -102,12 +102,13 @@ def admm_v_step(
     df: VStepDatafit, factor: GramFactor, sizes: tuple[int, ...], lam1: float, lam2: float, U: np.ndarray | None,
     V0: np.ndarray, rtol: float, max_iter: int, time_limit: float | None, t0: float,
     warm: tuple[float, np.ndarray, np.ndarray] | None = None, polish: bool = True,
-) -> tuple[np.ndarray, Gap, int, tuple[float, np.ndarray, np.ndarray]]:
+) -> tuple[np.ndarray, Gap, int, tuple[float, np.ndarray, np.ndarray], np.ndarray | None]:
     """ADMM on the V-step (module docstring) to a relative gap ≤ ``rtol``.
 
     ``warm`` is (ρ, Λ1, Λ2) from the previous V-step on the same data (U changes between
-    outer iterations, the duals change little). Returns (V, gap, iterations, (ρ, Λ1, Λ2));
-    the gap may be above ``rtol`` when ``max_iter`` or ``time_limit`` ran out.
+    outer iterations, the duals change little). Returns (V, gap, iterations, (ρ, Λ1, Λ2), Γ),
+    Γ = ρΛ2/‖U‖₂ the A-part of the dual (None without the A-split); the gap may be above
+    ``rtol`` when ``max_iter`` or ``time_limit`` ran out.
     """
     w, Q = factor.eig
     B, blocks = df.B, _Blocks(sizes)
@@ -142,6 +143,9 @@ def admm_v_step(
             # at λ = (0, 0.1).
             return np.where(den > cut, 1.0 / den, 0.0)
 
+    def gam() -> np.ndarray | None:
+        return rho * L2 / sigma if use2 else None  # Γ = ρΛ2/‖U‖₂, in the λ2-balls at convergence
+
     inv = divisor(rho)
     V = V0.copy()
     W1 = V.copy() if use1 else None
@@ -165,7 +169,7 @@ def admm_v_step(
             L2 += VU - W2
         if it % GAP_EVERY == 0 or it == max_iter:
             X = _point(V, W1, W2, U, blocks, use1, use2)
-            gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 / sigma if use2 else None)
+            gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=gam())
             if gap.relative <= rtol:
                 break
             # ADMM's tail is linear at best; once the zero pattern has settled, Newton on it
@@ -178,7 +182,7 @@ def admm_v_step(
                 tried = True
                 polished = newton_polish(df, factor, X, U, sizes, lam1, lam2 if use2 else 0.0, rtol)
                 if polished is not None and polished[1].relative <= rtol:
-                    return polished[0], polished[1], it, (rho, L1, L2)
+                    return polished[0], polished[1], it, (rho, L1, L2), gam()
         if it % BALANCE_EVERY == 0:
             r_pri = (np.sum((V - W1) ** 2) if use1 else 0.0) + (np.sum((VU - W2) ** 2) if use2 else 0.0)
             dual = (W1 - W1_old if use1 else 0.0) + ((W2 - W2_old) @ Uh.T if use2 else 0.0)
@@ -195,8 +199,8 @@ def admm_v_step(
             break
     X = _point(V, W1, W2, U, blocks, use1, use2)
     if not np.isfinite(gap.gap) or gap.relative > rtol:
-        gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=rho * L2 / sigma if use2 else None)
-    return X, gap, it, (rho, L1, L2)
+        gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=gam())
+    return X, gap, it, (rho, L1, L2), gam()
 
 
 def _point(V: np.ndarray, W1: np.ndarray | None, W2: np.ndarray | None, U: np.ndarray, blocks: _Blocks,

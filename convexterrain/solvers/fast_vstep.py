@@ -359,11 +359,8 @@ def _newton_polish(df: VStepDatafit, V: np.ndarray, sizes: tuple[int, ...], lam1
 
 def _admm(df, state, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0, polish=True):
     """ADMM in the eigenbasis of a singular G (:mod:`.fast_admm` says why not FISTA there)."""
-    X, gap, it, state.admm = admm_v_step(df, state.factor, sizes, lam1, lam2, U, V, rtol, max_iter, time_limit, t0,
-                                         warm=state.admm, polish=polish)
-    sigma = float(np.linalg.norm(U, 2)) if U is not None else 0.0
-    # The A-part of ADMM's dual: Γ = ρΛ2/‖U‖₂ (its second split is scaled by ‖U‖₂, fast_admm).
-    state.Gam = state.admm[0] * state.admm[2] / sigma if sigma > 0 else None
+    X, gap, it, state.admm, state.Gam = admm_v_step(df, state.factor, sizes, lam1, lam2, U, V, rtol, max_iter,
+                                                    time_limit, t0, warm=state.admm, polish=polish)
     return X, gap, it
 
 
