@@ -90,7 +90,7 @@ from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .base import Solver, StepInterrupted
 from .fast_gap import Gap, u_step_gap, v_step_gap
-from .fast_joint import joint_newton
+from .fast_joint import joint_newton, predict_entry
 from .fast_ustep import solve_u_step
 from .fast_vstep import StepResult, VStepState, _anderson, solve_v_step
 from .result import SolverResult
@@ -100,6 +100,9 @@ DEFAULT_TOL = 1e-6
 OUTER_ANDERSON_K = 3
 # Halvings of the extrapolation step tried before it is given up (:func:`_backtrack`).
 BACKTRACK_STEPS = 6
+# Joint Newton steps on a support enlarged by the blocks that violate their zero condition
+# (:meth:`Fast._enter`), at most this many per fit before the V-step decides alone.
+ENTRY_ROUNDS = 2
 
 
 def representation_step(
@@ -278,6 +281,8 @@ class Fast(Solver):
         self._n_accepted, self._t, self._extrapolated = 0, 0, False
         self._pattern: np.ndarray | None = None
         self._joint_tried, self._n_joint = False, 0
+        self._after_joint, self._n_entry = False, 0
+        self._gap_at: tuple[np.ndarray, np.ndarray] | None = None  # the (V, U) that stop() measured self._vgap at
         # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
         self._vgap = self._ugap = Gap(float("inf"), float("nan"))
         self._n_inner = {"v": 0, "u": 0}
@@ -295,7 +300,14 @@ class Fast(Solver):
                 if joint is not None:
                     return joint
         df_v = VStepDatafit.from_data(data, U)
-        self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
+        if self._gap_at is None or self._gap_at[0] is not V or self._gap_at[1] is not U:
+            self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
+        # else stop() has just measured it at this very point
+        after_joint, self._after_joint, self._gap_at = self._after_joint, False, None
+        if self._vgap.gap > rtol_abs and after_joint:
+            entered = self._enter(problem, df_v, V, U)
+            if entered is not None:
+                return entered
         if self._vgap.gap > rtol_abs:
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
@@ -363,9 +375,35 @@ class Fast(Solver):
             return None
         self._t += 1
         self._n_joint += 1
-        self._extrapolated = True
+        self._extrapolated = self._after_joint = True
         self._outer.clear()
         return out[0], out[1]
+
+    def _enter(self, problem: TRALProblem, df_v: VStepDatafit, V: np.ndarray,
+               U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """After a joint Newton step that did not certify: the joint step again, on the support
+        enlarged by the zero blocks that violate their zero condition there (:func:`.fast_joint.predict_entry`),
+        or None (no block violates, no progress, or ``ENTRY_ROUNDS`` used). Whether the enlarged support
+        was right is again decided by the next step's gaps; if not, the V-step takes over from there.
+
+        Why: along a λ path a warm point whose support must grow (a modality entering) went to a
+        FISTA V-step and its Newton polish, about half the bench's path. The joint step's point is the
+        optimum on the old support at the new λ, and the violations measured there named the entering
+        blocks exactly at 8 of the bench path's 10 such points (one block too many at one, one already
+        certified without it at the other).
+        """
+        if self._n_entry >= ENTRY_ROUNDS or not self.joint or not self.anderson:
+            return None
+        sizes = problem.modality_sizes
+        V_e = predict_entry(df_v.G, df_v.M, df_v.B, self._state.gram_lmax, V, U, sizes, problem.lam1, problem.lam2)
+        if V_e is None:
+            return None
+        self._n_entry += 1
+        self._pattern, self._joint_tried = V_e != 0, False
+        out = self._joint(problem, V_e, U)
+        # F(V_e) < F(V) is not guaranteed (the slope of a non-zero modality's A-norm is linearised): kept only
+        # below F(V), so that every outer iterate still lowers F.
+        return out if out is not None and _objective(problem, *out) < _objective(problem, V, U) else None
 
     def _extrapolate(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Anderson extrapolation of the outer alternation (module docstring), kept only when
@@ -394,6 +432,7 @@ class Fast(Solver):
         f = history[-1]
         self._vgap = _v_gap(VStepDatafit.from_data(problem.data, U), self._state, V, U, problem.modality_sizes,
                             problem.lam1, problem.lam2, self.tol)
+        self._gap_at = (V, U)
         return self._vgap.gap <= self.tol * max(1.0, abs(f)) and self._ugap.gap <= self.tol * max(1.0, abs(f))
 
     def finish(self, problem: TRALProblem, result: SolverResult) -> SolverResult:
@@ -408,7 +447,8 @@ class Fast(Solver):
         }
         result.guards = {"tol": self.tol, "inner_max_iter": self.inner_max_iter, "inner_iterations": self._n_inner,
                          "gram": "eigh (singular)" if self._state.factor.singular else "cholesky",
-                         "anderson_accepted": self._n_accepted, "joint_newton_accepted": self._n_joint}
+                         "anderson_accepted": self._n_accepted, "joint_newton_accepted": self._n_joint,
+                         "support_entries": self._n_entry}
         return result
 
 

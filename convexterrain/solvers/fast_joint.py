@@ -41,6 +41,8 @@ from .fast_newton import BlockSums, armijo, norm_curvature
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
+# A Newton step the line search cuts to this fraction or less ends the method (see the loop).
+DAMPED = 1 / 16
 
 
 def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
@@ -131,8 +133,18 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         tau = (norm_curvature(rn_e, an_e, free, lam1, lam2) / (2.0 * float(np.linalg.eigvalsh(M)[0]))
                if factor.singular else 0.0)
 
-        def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv, tau=tau) -> tuple[np.ndarray, np.ndarray]:
-            return 0.5 * (factor.solve_shifted(rV * free, tau) @ Minv) * free, Hinv @ rU
+        # Blocks stiff with their norm's curvature get their own Hessian block (_stiff_blocks), the others (2M ⊗ G)⁻¹.
+        stiff = _stiff_blocks(G, M, Sdir, rn_e, free, bl, sizes, lam1, tau)
+        soft = free.copy()
+        for g, i, _ in stiff:
+            soft[g, i] = False
+
+        def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv, tau=tau, soft=soft,
+                    stiff=stiff) -> tuple[np.ndarray, np.ndarray]:
+            zV = 0.5 * (factor.solve_shifted(rV * soft, tau) @ Minv) * soft
+            for g, i, Hb_inv in stiff:
+                zV[g, i] = Hb_inv @ rV[g, i]
+            return zV, Hinv @ rU
 
         # Truncated preconditioned CG on hess(δ) = −g from δ = 0 (Steihaug).
         dV, dU = np.zeros_like(X), np.zeros_like(W)
@@ -170,8 +182,11 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
             break
         t, (X, W, GX), fx = step
         moved = True
-        # −slope/2 is the decrease the quadratic model predicts for the full step.
-        if t == 1.0 and -0.5 * slope <= ftol:
+        # −slope/2 is the decrease the quadratic model predicts for the full step. A step cut to t ≤ DAMPED
+        # by the line search says the model is wrong at that scale: a block is running into its kink at zero
+        # (on the bench's λ path, where a block entered that the V-step then zeroed, ten such steps with
+        # t = 2⁻³ to 2⁻¹⁹ each lowered F by less than 1e-6 of it). The V-step decides there instead.
+        if (t == 1.0 and -0.5 * slope <= ftol) or t <= DAMPED:
             break
     if not moved or not fx < f_start or not (np.all(np.isfinite(X)) and np.all(np.isfinite(W))):
         return None
@@ -180,3 +195,80 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         X_full[rows] = X
         X = X_full
     return X, W, fx
+
+
+def _stiff_blocks(G: np.ndarray, M: np.ndarray, Sdir: np.ndarray, rn_e: np.ndarray, free: np.ndarray, bl: BlockSums,
+                  sizes: tuple[int, ...], lam1: float, tau: float) -> list[tuple[slice, int, np.ndarray]]:
+    """The R-blocks b = (j, i) whose norm curvature λ1/‖V_b‖ exceeds the largest curvature 2 M_ii λ_max(G_jj) of the
+    datafit on them, each with the inverse of its own Hessian block 2 M_ii G_jj + (λ1/‖V_b‖)(I − ûûᵀ).
+
+    Why: a block that has just entered (‖V_b‖ = 5e-6 on the bench's λ path) is stiff across its direction û, which
+    the preconditioner (2M ⊗ G)⁻¹ does not see: CG ran to its cap in every Newton iteration and Newton stopped on its
+    predicted decrease at a V-step gap 10× above the certificate's. On these blocks the norm dominates the
+    coupling through G that (2M ⊗ G)⁻¹ is there for, so they are preconditioned by their own block (additive:
+    (2M ⊗ G)⁻¹ on the other blocks). With it the same Newton steps certified at 5e-9 and 2e-8.
+    """
+    if lam1 <= 0:
+        return []
+    out = []
+    for j, n_j in enumerate(sizes):
+        g = slice(int(bl.starts[j]), int(bl.starts[j]) + n_j)
+        Gjj, lmax = G[g, g], None
+        for i in np.flatnonzero(free[g.start]):
+            cb = lam1 / rn_e[g.start, i]
+            # λ_max(G_jj) ≥ its largest diagonal entry: most blocks are ruled out without an eigvalsh.
+            if cb < 2.0 * M[i, i] * float(np.max(np.diag(Gjj))):
+                continue
+            lmax = float(np.linalg.eigvalsh(Gjj)[-1]) if lmax is None else lmax
+            if cb < 2.0 * M[i, i] * lmax:
+                continue
+            u = Sdir[g, i]
+            # τ: the shift of the other blocks' (2M ⊗ (G + τI))⁻¹ when G is singular (0 otherwise).
+            Hb = 2.0 * M[i, i] * (Gjj + tau * np.eye(n_j)) + cb * (np.eye(n_j) - np.outer(u, u))
+            try:
+                L_inv = np.linalg.inv(np.linalg.cholesky(Hb))
+            except np.linalg.LinAlgError:
+                continue  # not positive definite (G_jj singular along û): left to (2M ⊗ G)⁻¹
+            out.append((g, int(i), L_inv.T @ L_inv))
+    return out
+
+
+def predict_entry(G: np.ndarray, M: np.ndarray, B: np.ndarray, lmax_g: float, V: np.ndarray, U: np.ndarray,
+                  sizes: tuple[int, ...], lam1: float, lam2: float) -> np.ndarray | None:
+    """V with the blocks that violate their zero condition at the new λ entered, or None if none do.
+
+    The violating blocks are those that one proximal-gradient step of the V-step makes non-zero
+    (the prox's zero condition at a zero block is the block's KKT condition, whatever the step);
+    they enter along that step's direction D, scaled by the exact minimiser of the V-step's
+    objective along V + tD (a quadratic plus terms linear in t on the entering blocks).
+    """
+    from .fast_prox import RPlusAProx
+
+    GV = G @ V
+    grad = 2.0 * (GV @ M - B)
+    L = 2.0 * lmax_g * float(np.linalg.eigvalsh(M)[-1])
+    if L <= 0:
+        return None
+    bl = BlockSums(sizes)
+    Vp = RPlusAProx(U, sizes)(V - grad / L, lam1 / L, lam2 / L, tol=1e-10)[0] if lam2 > 0 else None
+    if Vp is None:
+        return None
+    zero_b = bl.block(V * V) == 0
+    enter_b = zero_b & (bl.block(Vp * Vp) > 0)
+    if not enter_b.any():
+        return None
+    D = np.where(bl.expand(enter_b), Vp, 0.0)
+    # φ(t) = F(V + tD) − F(V) = a t² + b t on the entering blocks (their norms are linear in t; a modality
+    # that was non-zero keeps its A-direction Γ_j to first order, used as the slope of its A-norm).
+    GD = G @ D
+    a = float(np.sum(D * (GD @ M)))
+    rn = np.sqrt(bl.block(D * D)).sum()
+    VU, DU = V @ U, D @ U
+    an_v = np.sqrt(bl.block((VU * VU).sum(axis=1)))
+    an_d = np.sqrt(bl.block((DU * DU).sum(axis=1)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope_a = np.where(an_v > 0, bl.block((VU * DU).sum(axis=1)) / an_v, an_d)
+    b = float(np.sum(grad * D)) + lam1 * rn + lam2 * float(slope_a.sum())
+    if not (a > 0 and b < 0):
+        return None
+    return V + (-b / (2.0 * a)) * D
