@@ -138,7 +138,7 @@ def u_step(
 
 
 def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
-           lam1: float, lam2: float, tol: float = 0.0) -> Gap:
+           lam1: float, lam2: float, tol: float = 0.0, own_first: bool = False) -> Gap:
     """The smaller of two sound V-step gaps: with the A-part of the dual built from V alone,
     and with the Γ that the last FISTA V-step's prox left in ``state``.
 
@@ -146,14 +146,21 @@ def _v_gap(df: VStepDatafit, state: VStepState, V: np.ndarray, U: np.ndarray, si
     when a modality has V^jU = 0 (its Γ_j is then a least-squares guess); the prox's Γ is
     the one FISTA stopped on, and without it the outer loop measured a gap 10× above the
     one the V-step had just certified and never stopped (λ = λ_max/20, n = 300, d = 30).
+    The first that certifies (≤ ``tol``) is returned without the other: the prox's Γ first,
+    V's own first (``own_first``) at a point of the joint Newton step, where V's directions are
+    the exact subgradient and the prox's Γ belongs to an earlier V (on the bench's λ path it
+    never certified there: a Cholesky solve per point for nothing).
     """
-    gap_s = None
+    duals: list[np.ndarray | None] = [None]  # None: Γ from V's own directions (fast_gap.zero_block_gammas)
     if lam2 > 0 and state.Gam is not None and state.Gam.shape == (V.shape[0], U.shape[1]):
-        gap_s = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2, Gam=state.Gam)
-        if gap_s.relative <= tol:
-            return gap_s  # already certified: the second gap (a Cholesky solve) is not needed
-    gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2)
-    return gap_s if gap_s is not None and gap_s.gap < gap.gap else gap
+        duals = [None, state.Gam] if own_first else [state.Gam, None]
+    best = None
+    for Gam in duals:
+        gap = v_step_gap(df, state.factor, V, U, sizes, lam1, lam2, Gam=Gam)
+        if gap.relative <= tol:
+            return gap  # already certified: the other gap (a Cholesky solve) is not needed
+        best = gap if best is None or gap.gap < best.gap else best
+    return best
 
 
 def _objective(problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> float:
@@ -282,7 +289,7 @@ class Fast(Solver):
         self._pattern: np.ndarray | None = None
         self._joint_tried, self._n_joint = False, 0
         self._after_joint, self._n_entry = False, 0
-        self._gap_at: tuple[np.ndarray, np.ndarray] | None = None  # the (V, U) that stop() measured self._vgap at
+        self._gap_at: tuple[np.ndarray, np.ndarray] | None = None  # the (V, U) self._vgap was measured at
         # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
         self._vgap = self._ugap = Gap(float("inf"), float("nan"))
         self._n_inner = {"v": 0, "u": 0}
@@ -300,10 +307,10 @@ class Fast(Solver):
                 if joint is not None:
                     return joint
         df_v = VStepDatafit.from_data(data, U)
-        if self._gap_at is None or self._gap_at[0] is not V or self._gap_at[1] is not U:
-            self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
-        # else stop() has just measured it at this very point
-        after_joint, self._after_joint, self._gap_at = self._after_joint, False, None
+        after_joint, self._after_joint = self._after_joint, False
+        if not self._measured(V, U):
+            self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol, own_first=after_joint)
+        self._gap_at = None
         if self._vgap.gap > rtol_abs and after_joint:
             entered = self._enter(problem, df_v, V, U)
             if entered is not None:
@@ -338,9 +345,10 @@ class Fast(Solver):
             self._u_rel = res_u.gap.relative
         elif self._vgap.gap <= rtol_abs:
             # Both gaps were met at the start of this step and nothing moved: extrapolating
-            # now would only postpone the stop.
+            # now would only postpone the stop, and stop() need not measure again.
             self._t += 1
             self._extrapolated = False
+            self._gap_at = (V, U)
             return V, U
         joint = self._joint(problem, V, U)
         return joint if joint is not None else self._extrapolate(problem, V, U)
@@ -383,8 +391,9 @@ class Fast(Solver):
                U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """After a joint Newton step that did not certify: the joint step again, on the support
         enlarged by the zero blocks that violate their zero condition there (:func:`.fast_joint.predict_entry`),
-        or None (no block violates, no progress, or ``ENTRY_ROUNDS`` used). Whether the enlarged support
-        was right is again decided by the next step's gaps; if not, the V-step takes over from there.
+        or on the same support when none does; None when it made no progress or ``ENTRY_ROUNDS`` are used.
+        Whether the support was right is again decided by the next step's gaps; if not, the V-step takes
+        over from there.
 
         Why: along a λ path a warm point whose support must grow (a modality entering) went to a
         FISTA V-step and its Newton polish, about half the bench's path. The joint step's point is the
@@ -397,7 +406,9 @@ class Fast(Solver):
         sizes = problem.modality_sizes
         V_e = predict_entry(df_v.G, df_v.M, df_v.B, self._state.gram_lmax, V, U, sizes, problem.lam1, problem.lam2)
         if V_e is None:
-            return None
+            # No block enters: the support is kept and Newton continues on it (the joint step may have
+            # stopped one step early on its predicted rate, fast_joint.joint_newton).
+            V_e = V
         self._n_entry += 1
         self._pattern, self._joint_tried = V_e != 0, False
         out = self._joint(problem, V_e, U)
@@ -425,14 +436,20 @@ class Fast(Solver):
                 return x_acc[: V.size].reshape(V.shape), x_acc[V.size:].reshape(U.shape)
         return V, U
 
+    def _measured(self, V: np.ndarray, U: np.ndarray) -> bool:
+        """Whether ``self._vgap`` was measured at this very (V, U) (the same arrays: stop() after a step
+        that moved nothing, step() after a stop() that did not certify)."""
+        return self._gap_at is not None and self._gap_at[0] is V and self._gap_at[1] is U
+
     def stop(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray, history: list[float]) -> bool:
         # Certified partial optimum: V optimal for this U and U optimal for this V.
         if self._extrapolated:
             return False
         f = history[-1]
-        self._vgap = _v_gap(VStepDatafit.from_data(problem.data, U), self._state, V, U, problem.modality_sizes,
-                            problem.lam1, problem.lam2, self.tol)
-        self._gap_at = (V, U)
+        if not self._measured(V, U):
+            self._vgap = _v_gap(VStepDatafit.from_data(problem.data, U), self._state, V, U, problem.modality_sizes,
+                                problem.lam1, problem.lam2, self.tol)
+            self._gap_at = (V, U)
         return self._vgap.gap <= self.tol * max(1.0, abs(f)) and self._ugap.gap <= self.tol * max(1.0, abs(f))
 
     def finish(self, problem: TRALProblem, result: SolverResult) -> SolverResult:

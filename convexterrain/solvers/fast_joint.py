@@ -35,9 +35,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tral.norms import ANorm
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
 from .fast_newton import BlockSums, armijo, norm_curvature
+from .fast_prox import RPlusAProx
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
@@ -49,9 +51,10 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
                  lam1: float, lam2: float, ftol: float) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Newton on (V, U) with V's zero blocks fixed (module docstring): (V, U, F) or None.
 
-    Stops when the predicted decrease of a Newton step is below ``ftol`` (absolute), after
-    ``NEWTON_MAX_ITER`` steps, or when no step decreases F. ``None`` when it cannot start
-    (an A-norm kink, V = 0) or made no progress.
+    Stops when the predicted decrease of a Newton step (from the quadratic model, or from the
+    quadratic rate of the last two full steps) is below ``ftol`` (absolute), after
+    ``NEWTON_MAX_ITER`` steps, when no step decreases F, or when the line search cuts a step to
+    ``DAMPED`` or less. ``None`` when it cannot start (an A-norm kink, V = 0) or made no progress.
     """
     mod_on = np.sqrt(BlockSums(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
     if not mod_on.any():
@@ -91,33 +94,39 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         return None
     fx = value(X, W, GX)
     f_start, moved = fx, False
+    # For _stiff_blocks: the largest diagonal entry of each G_jj, and λ_max(G_jj) once per call where needed.
+    diag_max = np.maximum.reduceat(np.diag(G), bl.starts) if lam1 > 0 else None
+    block_lmax: dict[int, float] = {}
+    delta_prev = None  # the predicted decrease of the last full step
     for _ in range(NEWTON_MAX_ITER):
         XW, rn, an = parts(X, W)
         if lam2 > 0 and np.any((an <= 0) & mod_on):
             break
         rn_e = bl.expand(rn)
         with np.errstate(divide="ignore", invalid="ignore"):
-            Sdir = np.where(free, X / rn_e, 0.0)  # R-directions of the free blocks
+            inv_rn = np.where(free, 1.0 / rn_e, 0.0)
             an_e = bl.expand(np.where(an > 0, an, np.inf))[:, None]
+        Sdir = X * inv_rn  # R-directions of the free blocks
         Gam = XW / an_e  # Ŵ_j = V^jU / ‖V^jU‖ (zero on the zero modalities)
         M = np.eye(W.shape[0]) + W @ W.T
         H = X.T @ GX  # VᵀGV
         gV = (2.0 * (GX @ M - Cz - Cy @ W.T) + lam1 * Sdir + lam2 * (Gam @ W.T)) * free
         gU = 2.0 * (H @ W - X.T @ Cy) + lam2 * (X.T @ Gam)
 
-        def hess(D: np.ndarray, E: np.ndarray, X=X, W=W, GX=GX, M=M, H=H, rn_e=rn_e, Sdir=Sdir, Gam=Gam,
-                 an_e=an_e) -> tuple[np.ndarray, np.ndarray]:
+        inv_an = 1.0 / an_e
+
+        def hess(D: np.ndarray, E: np.ndarray, X=X, W=W, GX=GX, M=M, H=H, inv_rn=inv_rn, Sdir=Sdir, Gam=Gam,
+                 inv_an=inv_an) -> tuple[np.ndarray, np.ndarray]:
             GD = G @ D
             # Smooth part: ∂²f applied to (D, E) (docs in the module docstring).
             hV = 2.0 * (GD @ M + GX @ (E @ W.T + W @ E.T) - Cy @ E.T)
             hU = 2.0 * (D.T @ GX @ W + X.T @ GD @ W + H @ E - D.T @ Cy)
             if lam1 > 0:
                 dots = bl.expand(bl.block(Sdir * D))
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    hV += lam1 * np.where(free, (D - Sdir * dots) / rn_e, 0.0)
+                hV += lam1 * ((D - Sdir * dots) * inv_rn)
             dW = D @ W + X @ E
             dotsA = bl.expand(bl.block((Gam * dW).sum(axis=1)))[:, None]
-            dGam = (dW - Gam * dotsA) / an_e  # derivative of Ŵ_j
+            dGam = (dW - Gam * dotsA) * inv_an  # derivative of Ŵ_j
             hV += lam2 * (dGam @ W.T + Gam @ E.T)
             hU += lam2 * (D.T @ Gam + X.T @ dGam)
             return hV * free, hU
@@ -134,7 +143,7 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
                if factor.singular else 0.0)
 
         # Blocks stiff with their norm's curvature get their own Hessian block (_stiff_blocks), the others (2M ⊗ G)⁻¹.
-        stiff = _stiff_blocks(G, M, Sdir, rn_e, free, bl, sizes, lam1, tau)
+        stiff = _stiff_blocks(G, M, Sdir, rn, bl, sizes, lam1, tau, diag_max, block_lmax)
         soft = free.copy()
         for g, i, _ in stiff:
             soft[g, i] = False
@@ -188,6 +197,14 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         # t = 2⁻³ to 2⁻¹⁹ each lowered F by less than 1e-6 of it). The V-step decides there instead.
         if (t == 1.0 and -0.5 * slope <= ftol) or t <= DAMPED:
             break
+        # Two full steps in a row: at the quadratic rate the next decrease is δ_k³/δ_{k−1}² (the error e_k
+        # squares, δ ∝ e²). When that is below ftol the step is not computed: on the bench's λ path it took
+        # 39 CG iterations for a decrease 50× below ftol, at every warm point. The caller's gaps decide as
+        # before; a point they do not certify gets the step after all (Fast._enter).
+        delta = -0.5 * slope
+        if t == 1.0 and delta_prev is not None and delta < delta_prev and delta**3 <= ftol * delta_prev**2:
+            break
+        delta_prev = delta if t == 1.0 else None
     if not moved or not fx < f_start or not (np.all(np.isfinite(X)) and np.all(np.isfinite(W))):
         return None
     if rows is not None:
@@ -197,8 +214,9 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     return X, W, fx
 
 
-def _stiff_blocks(G: np.ndarray, M: np.ndarray, Sdir: np.ndarray, rn_e: np.ndarray, free: np.ndarray, bl: BlockSums,
-                  sizes: tuple[int, ...], lam1: float, tau: float) -> list[tuple[slice, int, np.ndarray]]:
+def _stiff_blocks(G: np.ndarray, M: np.ndarray, Sdir: np.ndarray, rn: np.ndarray, bl: BlockSums,
+                  sizes: tuple[int, ...], lam1: float, tau: float, diag_max: np.ndarray,
+                  block_lmax: dict[int, float]) -> list[tuple[slice, int, np.ndarray]]:
     """The R-blocks b = (j, i) whose norm curvature λ1/‖V_b‖ exceeds the largest curvature 2 M_ii λ_max(G_jj) of the
     datafit on them, each with the inverse of its own Hessian block 2 M_ii G_jj + (λ1/‖V_b‖)(I − ûûᵀ).
 
@@ -211,64 +229,63 @@ def _stiff_blocks(G: np.ndarray, M: np.ndarray, Sdir: np.ndarray, rn_e: np.ndarr
     if lam1 <= 0:
         return []
     out = []
-    for j, n_j in enumerate(sizes):
+    with np.errstate(divide="ignore"):
+        cb = lam1 / rn  # (m, c), inf on the zero blocks (not free: excluded below)
+    # λ_max(G_jj) ≥ its largest diagonal entry: most blocks are ruled out without an eigvalsh.
+    curv = 2.0 * np.diag(M)[None, :]
+    for j, i in zip(*np.nonzero((rn > 0) & (cb >= curv * diag_max[:, None]))):
+        if j not in block_lmax:
+            g = slice(int(bl.starts[j]), int(bl.starts[j]) + sizes[j])
+            block_lmax[j] = float(np.linalg.eigvalsh(G[g, g])[-1])
+        if cb[j, i] < curv[0, i] * block_lmax[j]:
+            continue
+        n_j = sizes[j]
         g = slice(int(bl.starts[j]), int(bl.starts[j]) + n_j)
-        Gjj, lmax = G[g, g], None
-        for i in np.flatnonzero(free[g.start]):
-            cb = lam1 / rn_e[g.start, i]
-            # λ_max(G_jj) ≥ its largest diagonal entry: most blocks are ruled out without an eigvalsh.
-            if cb < 2.0 * M[i, i] * float(np.max(np.diag(Gjj))):
-                continue
-            lmax = float(np.linalg.eigvalsh(Gjj)[-1]) if lmax is None else lmax
-            if cb < 2.0 * M[i, i] * lmax:
-                continue
-            u = Sdir[g, i]
-            # τ: the shift of the other blocks' (2M ⊗ (G + τI))⁻¹ when G is singular (0 otherwise).
-            Hb = 2.0 * M[i, i] * (Gjj + tau * np.eye(n_j)) + cb * (np.eye(n_j) - np.outer(u, u))
-            try:
-                L_inv = np.linalg.inv(np.linalg.cholesky(Hb))
-            except np.linalg.LinAlgError:
-                continue  # not positive definite (G_jj singular along û): left to (2M ⊗ G)⁻¹
-            out.append((g, int(i), L_inv.T @ L_inv))
+        u = Sdir[g, i]
+        # τ: the shift of the other blocks' (2M ⊗ (G + τI))⁻¹ when G is singular (0 otherwise).
+        Hb = 2.0 * M[i, i] * (G[g, g] + tau * np.eye(n_j)) + cb[j, i] * (np.eye(n_j) - np.outer(u, u))
+        try:
+            L_inv = np.linalg.inv(np.linalg.cholesky(Hb))
+        except np.linalg.LinAlgError:
+            continue  # not positive definite (G_jj singular along û): left to (2M ⊗ G)⁻¹
+        out.append((g, int(i), L_inv.T @ L_inv))
     return out
 
 
 def predict_entry(G: np.ndarray, M: np.ndarray, B: np.ndarray, lmax_g: float, V: np.ndarray, U: np.ndarray,
                   sizes: tuple[int, ...], lam1: float, lam2: float) -> np.ndarray | None:
-    """V with the blocks that violate their zero condition at the new λ entered, or None if none do.
+    """V with the zero blocks that violate their zero condition entered, or None if none does.
 
-    The violating blocks are those that one proximal-gradient step of the V-step makes non-zero
-    (the prox's zero condition at a zero block is the block's KKT condition, whatever the step);
-    they enter along that step's direction D, scaled by the exact minimiser of the V-step's
-    objective along V + tD (a quadratic plus terms linear in t on the entering blocks).
+    The V-step here is min_V tr(VᵀGVM) − 2⟨B, V⟩ + λ1 R(V) + λ2 A(V, U). A zero R-block violates its zero
+    condition iff one proximal-gradient step from V makes it non-zero: the prox's zero condition at a zero
+    block is the block's optimality condition, whatever the step 1/L. The entering blocks move along that
+    step's direction D, scaled by the minimiser of the objective along V + tD: a t² + b t, exactly for a
+    modality that enters whole (its norms are linear in t), to first order (slope ⟨Γ_j, D^jU⟩) for a block
+    entering a modality that is already non-zero. Which blocks entered is a prediction; the caller's
+    duality gaps decide whether it was right.
     """
-    from .fast_prox import RPlusAProx
-
-    GV = G @ V
-    grad = 2.0 * (GV @ M - B)
     L = 2.0 * lmax_g * float(np.linalg.eigvalsh(M)[-1])
-    if L <= 0:
+    if not L > 0:
         return None
     bl = BlockSums(sizes)
-    Vp = RPlusAProx(U, sizes)(V - grad / L, lam1 / L, lam2 / L, tol=1e-10)[0] if lam2 > 0 else None
-    if Vp is None:
+    grad = 2.0 * ((G @ V) @ M - B)
+    # The prox's dual iteration warm-started at V's own A-directions; only the zero pattern of its
+    # point is used, which a loose tolerance already settles (1e-10 cost 8× the iterations, same blocks).
+    Gam0 = ANorm(sizes).gammas(V, U) * (lam2 / L) if lam2 > 0 else None
+    Vp = RPlusAProx(U, sizes)(V - grad / L, lam1 / L, lam2 / L, Gam0, tol=1e-6)[0]
+    enter = (bl.block(V * V) == 0) & (bl.block(Vp * Vp) > 0)
+    if not enter.any():
         return None
-    zero_b = bl.block(V * V) == 0
-    enter_b = zero_b & (bl.block(Vp * Vp) > 0)
-    if not enter_b.any():
-        return None
-    D = np.where(bl.expand(enter_b), Vp, 0.0)
-    # φ(t) = F(V + tD) − F(V) = a t² + b t on the entering blocks (their norms are linear in t; a modality
-    # that was non-zero keeps its A-direction Γ_j to first order, used as the slope of its A-norm).
-    GD = G @ D
-    a = float(np.sum(D * (GD @ M)))
-    rn = np.sqrt(bl.block(D * D)).sum()
-    VU, DU = V @ U, D @ U
-    an_v = np.sqrt(bl.block((VU * VU).sum(axis=1)))
-    an_d = np.sqrt(bl.block((DU * DU).sum(axis=1)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope_a = np.where(an_v > 0, bl.block((VU * DU).sum(axis=1)) / an_v, an_d)
-    b = float(np.sum(grad * D)) + lam1 * rn + lam2 * float(slope_a.sum())
+    D = np.where(bl.expand(enter), Vp, 0.0)
+    a = float(np.sum(D * ((G @ D) @ M)))
+    b = float(np.sum(grad * D)) + lam1 * float(np.sqrt(bl.block(D * D)).sum())
+    if lam2 > 0:
+        VU, DU = V @ U, D @ U
+        an_v = np.sqrt(bl.block((VU * VU).sum(axis=1)))
+        an_d = np.sqrt(bl.block((DU * DU).sum(axis=1)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope_a = np.where(an_v > 0, bl.block((VU * DU).sum(axis=1)) / an_v, an_d)
+        b += lam2 * float(slope_a.sum())
     if not (a > 0 and b < 0):
         return None
     return V + (-b / (2.0 * a)) * D

@@ -33,7 +33,11 @@ def _gaps(data, V, U, sizes, lam1, lam2):
 def test_joint_newton_reaches_a_certified_partial_optimum_on_the_pattern():
     """From a few plain alternations at a λ with a zero modality, the joint step must keep
     the zero blocks exactly zero, lower F, and land where both block gaps are below 1e-9
-    (a wrong Hessian, or a step that ignored U, would need far more than its 10 steps)."""
+    (a wrong Hessian, or a step that ignored U, would need far more than its 10 steps).
+
+    ftol bounds the decrease still to come (second order in the gradient), the gaps are first order:
+    at ftol = 1e-12 F Newton stops, by its quadratic rate, one step before the gaps pass 1e-9 (at 2e-8,
+    F within 5e-15 of the next step's); 1e-13 F asks for that step."""
     X, Y, Z, sizes = _instance()
     lam = float(np.median(modality_thresholds(X, Z, sizes)))
     data = LeastSquaresData.compressed(X, Y, Z)
@@ -42,7 +46,7 @@ def test_joint_newton_reaches_a_certified_partial_optimum_on_the_pattern():
     V0, U0 = rough.V, rough.U
     zero = V0 == 0
     assert zero.any() and not zero.all()
-    out = joint_newton(data, GramFactor(data.gram), V0, U0, sizes, lam, lam, ftol=1e-12 * p.objective(V0, U0))
+    out = joint_newton(data, GramFactor(data.gram), V0, U0, sizes, lam, lam, ftol=1e-13 * p.objective(V0, U0))
     assert out is not None
     V, U, F = out
     assert np.all(V[zero] == 0)
