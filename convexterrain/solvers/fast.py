@@ -90,7 +90,7 @@ from ..tral.problem import TRALProblem
 from ..tral.stats import LeastSquaresData
 from .base import Solver, StepInterrupted
 from .fast_gap import Gap, u_step_gap, v_step_gap
-from .fast_joint import joint_newton, predict_entry
+from .fast_joint import joint_newton, predict_support
 from .fast_ustep import solve_u_step
 from .fast_vstep import StepResult, VStepState, _anderson, solve_v_step
 from .result import SolverResult
@@ -389,22 +389,23 @@ class Fast(Solver):
 
     def _enter(self, problem: TRALProblem, df_v: VStepDatafit, V: np.ndarray,
                U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """After a joint Newton step that did not certify: the joint step again, on the support
-        enlarged by the zero blocks that violate their zero condition there (:func:`.fast_joint.predict_entry`),
-        or on the same support when none does; None when it made no progress or ``ENTRY_ROUNDS`` are used.
-        Whether the support was right is again decided by the next step's gaps; if not, the V-step takes
-        over from there.
+        """After a joint Newton step that did not certify: the joint step again, on the support changed by
+        the zero blocks that violate their zero condition there and the non-zero blocks whose block step would
+        zero them (:func:`.fast_joint.predict_support`), or on the same support when there are none; None when
+        it made no progress or ``ENTRY_ROUNDS`` are used. Whether the support was right is again decided by the
+        next step's gaps; if not, the V-step takes over from there.
 
-        Why: along a λ path a warm point whose support must grow (a modality entering) went to a
-        FISTA V-step and its Newton polish, about half the bench's path. The joint step's point is the
-        optimum on the old support at the new λ, and the violations measured there named the entering
-        blocks exactly at 8 of the bench path's 10 such points (one block too many at one, one already
-        certified without it at the other).
+        Why: along a λ path a warm point whose support must grow (a modality entering) went to a FISTA V-step
+        and its Newton polish, about half the bench's path. The joint step's point is the optimum on the old
+        support at the new λ, and the violations measured there named the entering blocks exactly at 8 of the
+        bench path's 10 such points; at one a block too many, which the leaving test named after the joint
+        step on the enlarged support. With this no FISTA V-step is left on that path after its first point.
         """
         if self._n_entry >= ENTRY_ROUNDS or not self.joint or not self.anderson:
             return None
         sizes = problem.modality_sizes
-        V_e = predict_entry(df_v.G, df_v.M, df_v.B, self._state.gram_lmax, V, U, sizes, problem.lam1, problem.lam2)
+        V_e = predict_support(df_v.G, df_v.M, df_v.B, self._state.gram_lmax, self._state.block_lmax, V, U, sizes,
+                              problem.lam1, problem.lam2)
         if V_e is None:
             # No block enters: the support is kept and Newton continues on it (the joint step may have
             # stopped one step early on its predicted rate, fast_joint.joint_newton).

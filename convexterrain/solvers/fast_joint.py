@@ -252,30 +252,49 @@ def _stiff_blocks(G: np.ndarray, M: np.ndarray, Sdir: np.ndarray, rn: np.ndarray
     return out
 
 
-def predict_entry(G: np.ndarray, M: np.ndarray, B: np.ndarray, lmax_g: float, V: np.ndarray, U: np.ndarray,
-                  sizes: tuple[int, ...], lam1: float, lam2: float) -> np.ndarray | None:
-    """V with the zero blocks that violate their zero condition entered, or None if none does.
+def predict_support(G: np.ndarray, M: np.ndarray, B: np.ndarray, lmax_g: float, block_lmax: np.ndarray, V: np.ndarray,
+                    U: np.ndarray, sizes: tuple[int, ...], lam1: float, lam2: float) -> np.ndarray | None:
+    """V with the zero blocks that violate their zero condition entered and the non-zero blocks that meet
+    it removed, or None if no block does either.
 
-    The V-step here is min_V tr(VᵀGVM) − 2⟨B, V⟩ + λ1 R(V) + λ2 A(V, U). A zero R-block violates its zero
-    condition iff one proximal-gradient step from V makes it non-zero: the prox's zero condition at a zero
-    block is the block's optimality condition, whatever the step 1/L. The entering blocks move along that
-    step's direction D, scaled by the minimiser of the objective along V + tD: a t² + b t, exactly for a
-    modality that enters whole (its norms are linear in t), to first order (slope ⟨Γ_j, D^jU⟩) for a block
-    entering a modality that is already non-zero. Which blocks entered is a prediction; the caller's
-    duality gaps decide whether it was right.
+    The V-step here is min_V tr(VᵀGVM) − 2⟨B, V⟩ + λ1 R(V) + λ2 A(V, U), with gradient ∇ of its smooth part.
+
+    * Entering: a zero R-block violates its zero condition iff one proximal-gradient step from V makes it
+      non-zero (the prox's zero condition at a zero block is the block's optimality condition, whatever the
+      step 1/L). The entering blocks move along that step's direction D, scaled by the minimiser of the
+      objective along V + tD: a t² + b t, exactly for a modality that enters whole (its norms are linear in
+      t), to first order (slope ⟨Γ_j, D^jU⟩) for a block entering a modality that is already non-zero.
+    * Leaving: a non-zero R-block b = (j, i) whose exact block prox with its own curvature
+      L_b = 2 M_ii λ_max(G_jj) (``block_lmax``: λ_max(G_jj) per modality) is zero,
+      ‖L_b V_b − ∇_b − λ2 (ΓUᵀ)_b‖ ≤ λ1 with Γ the A-directions of V: the block-coordinate step would zero
+      it. On the bench's λ path this named the one block that entered and that the V-step then zeroed,
+      ‖V_b‖ = 2.5e-6 after the joint step (the test's 70.8 against λ1 = 73.6), and no other.
+
+    A prediction: the caller's duality gaps decide whether it was right.
     """
     L = 2.0 * lmax_g * float(np.linalg.eigvalsh(M)[-1])
     if not L > 0:
         return None
     bl = BlockSums(sizes)
     grad = 2.0 * ((G @ V) @ M - B)
+    nonzero = bl.block(V * V) > 0
+    Gam = ANorm(sizes).gammas(V, U) if lam2 > 0 else None
+    leave = np.zeros_like(nonzero)
+    if lam1 > 0:
+        T = lam2 * (Gam @ U.T) if lam2 > 0 else 0.0
+        Lb = 2.0 * block_lmax[:, None] * np.diag(M)[None, :]
+        leave = nonzero & (np.sqrt(bl.block((bl.expand(Lb) * V - grad - T) ** 2)) <= lam1)
     # The prox's dual iteration warm-started at V's own A-directions; only the zero pattern of its
     # point is used, which a loose tolerance already settles (1e-10 cost 8× the iterations, same blocks).
-    Gam0 = ANorm(sizes).gammas(V, U) * (lam2 / L) if lam2 > 0 else None
-    Vp = RPlusAProx(U, sizes)(V - grad / L, lam1 / L, lam2 / L, Gam0, tol=1e-6)[0]
-    enter = (bl.block(V * V) == 0) & (bl.block(Vp * Vp) > 0)
-    if not enter.any():
+    Vp = RPlusAProx(U, sizes)(V - grad / L, lam1 / L, lam2 / L, None if Gam is None else Gam * (lam2 / L), tol=1e-6)[0]
+    enter = ~nonzero & (bl.block(Vp * Vp) > 0)
+    if not (enter.any() or leave.any()):
         return None
+    if leave.any():
+        V = np.where(bl.expand(leave), 0.0, V)
+        grad = 2.0 * ((G @ V) @ M - B)
+    if not enter.any():
+        return V
     D = np.where(bl.expand(enter), Vp, 0.0)
     a = float(np.sum(D * ((G @ D) @ M)))
     b = float(np.sum(grad * D)) + lam1 * float(np.sqrt(bl.block(D * D)).sum())
@@ -287,5 +306,5 @@ def predict_entry(G: np.ndarray, M: np.ndarray, B: np.ndarray, lmax_g: float, V:
             slope_a = np.where(an_v > 0, bl.block((VU * DU).sum(axis=1)) / an_v, an_d)
         b += lam2 * float(slope_a.sum())
     if not (a > 0 and b < 0):
-        return None
+        return V if leave.any() else None
     return V + (-b / (2.0 * a)) * D

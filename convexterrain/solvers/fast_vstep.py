@@ -87,6 +87,11 @@ class VStepState:
         saved its Lanczos run, ~5 % of Eq. (3) at the bench's n = 4000, d = 528."""
         return _lambda_max(self.gram)
 
+    @cached_property
+    def block_lmax(self) -> np.ndarray:
+        """λ_max(G_jj) per modality, from the blocks' eigendecompositions held for BCD."""
+        return np.array([float(w.max(initial=0.0)) for w, _ in self.block_eigs])
+
 
 def _lambda_max(G: np.ndarray) -> float:
     """An upper bound on λ_max(G), tight to 0.1 %: Lanczos above d = 200 (a full eigvalsh
