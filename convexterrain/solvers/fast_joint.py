@@ -34,6 +34,7 @@ a kink of the A-norm: this method then declines (returns ``None``).
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 from ..tral.norms import ANorm
 from ..tral.stats import LeastSquaresData
@@ -45,6 +46,8 @@ CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
 # A Newton step the line search cuts to this fraction or less ends the method (see the loop).
 DAMPED = 1 / 16
+# The preconditioner uses an explicit G⁻¹ up to this many rows (_explicit_inverse).
+EXPLICIT_INVERSE_MAX_D = 400
 
 
 def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
@@ -97,6 +100,7 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     # For _stiff_blocks: the largest diagonal entry of each G_jj, and λ_max(G_jj) once per call where needed.
     diag_max = np.maximum.reduceat(np.diag(G), bl.starts) if lam1 > 0 else None
     block_lmax: dict[int, float] = {}
+    G_inv = _explicit_inverse(factor) if G.shape[0] <= EXPLICIT_INVERSE_MAX_D else None
     delta_prev = None  # the predicted decrease of the last full step
     for _ in range(NEWTON_MAX_ITER):
         XW, rn, an = parts(X, W)
@@ -150,7 +154,8 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
 
         def precond(rV: np.ndarray, rU: np.ndarray, Minv=Minv, Hinv=Hinv, tau=tau, soft=soft,
                     stiff=stiff) -> tuple[np.ndarray, np.ndarray]:
-            zV = 0.5 * (factor.solve_shifted(rV * soft, tau) @ Minv) * soft
+            Rs = rV * soft
+            zV = 0.5 * ((G_inv @ Rs if G_inv is not None else factor.solve_shifted(Rs, tau)) @ Minv) * soft
             for g, i, Hb_inv in stiff:
                 zV[g, i] = Hb_inv @ rV[g, i]
             return zV, Hinv @ rU
@@ -212,6 +217,24 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
         X_full[rows] = X
         X = X_full
     return X, W, fx
+
+
+def _explicit_inverse(factor: GramFactor) -> np.ndarray | None:
+    """G⁻¹ from its Cholesky factor (LAPACK potri), None when G is singular.
+
+    For the preconditioner only (any symmetric positive definite stand-in would do): at d = 200 the pair
+    of triangular solves with c = 5 columns took 0.117 ms against 0.016 ms for the product with G⁻¹,
+    whose potri took 0.74 ms, about 7 solves; a joint step makes 40 to 200. At d = 1000 the product
+    was no faster than the solves, hence ``EXPLICIT_INVERSE_MAX_D``.
+    """
+    if factor.chol is None:
+        return None
+    c, lower = factor.chol
+    inv, info = scipy.linalg.lapack.dpotri(c, lower=lower)
+    if info != 0:
+        return None
+    tri = np.tril(inv) if lower else np.triu(inv)
+    return tri + tri.T - np.diag(np.diag(tri))
 
 
 def _stiff_blocks(G: np.ndarray, M: np.ndarray, Sdir: np.ndarray, rn: np.ndarray, bl: BlockSums,
