@@ -109,3 +109,15 @@ def test_secular_root_is_the_root_to_rounding(k, log_spread, lam, seed):
     t = secular_root(e, beta, np.full(e.shape[1], 2.0 / lam), np.zeros(e.shape[1]))
     lhs = 1.0 / np.sqrt(np.sum(beta**2 / (e + t) ** 2, axis=0))
     np.testing.assert_allclose(lhs, 2.0 * t / lam, rtol=1e-12)
+
+
+def test_explicit_inverse_of_the_preconditioner():
+    """The preconditioner's G⁻¹ (fast_joint._explicit_inverse, LAPACK potri on the Cholesky factor) is the
+    inverse, symmetric, and refused (None) for a singular G, where the shifted eigen-solve is used."""
+    from convexterrain.solvers.fast_joint import _explicit_inverse
+
+    A = np.random.default_rng(3).standard_normal((40, 12))
+    G = A.T @ A
+    inv = _explicit_inverse(GramFactor(G))
+    assert np.allclose(inv, inv.T, rtol=0, atol=0) and np.allclose(inv @ G, np.eye(12), atol=1e-10)
+    assert _explicit_inverse(GramFactor(A[:5].T @ A[:5])) is None
