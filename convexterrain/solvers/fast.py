@@ -56,13 +56,28 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
    FISTA's own Newton polish of the V-step alone is skipped while the joint step applies and
    the V-step target is loose (it cost as much as a joint step and only served that target).
 
+5. Along a λ path (the bench's 20 λ, n = 4000, d = 200) half the time went to the six points where
+   modalities enter: the warm joint step certified nothing there (the support had to grow), and a
+   FISTA V-step and its polish found the new support. Now the joint step's point, the optimum on
+   the old support at the new λ, names the support (:meth:`Fast._enter`,
+   :func:`.fast_joint.predict_support`): the zero blocks that violate their zero condition there
+   enter, the blocks whose own block step would zero them leave, and the joint step runs again on
+   that support; the gaps decide as before, FISTA only if they do not certify. Two changes to the
+   joint step made those points certify: blocks that have just entered (‖V_b‖ ~ 1e-6) are stiff
+   with their norm's curvature and get their own Hessian block in the preconditioner, and a step
+   the line search cuts to 1/16 ends it (a block running into its kink). With the step skipped
+   that the quadratic rate already puts below ``ftol``, and an explicit G⁻¹ in its preconditioner,
+   the path went from 5.5× to about 3× one cold fit (``BENCHMARKS.md``), with no FISTA V-step after
+   its first point, the same zero patterns and every point certified.
+
 Not used where G is positive definite: ADMM for the V-step in the eigenbasis of G (every prox
 closed form, but the rate depends on the penalty parameter against the spread of G's
 spectrum, and each iteration costs two d × d rotations; on the small histogram designs of
 tests/solvers/test_fast_rank_deficient.py with λ1 > 0 it took 425–1225 iterations where FISTA
 with its polish took 10). On a singular G it is the V-step (:mod:`.fast_admm` says why).
-Rejected: working sets and screening (at the paper's λ nothing is zero, so they would not
-shorten anything there; measured neutral on the λ path).
+Rejected: screening (a sequential strong rule; at the paper's λ nothing is zero, so it would not
+shorten anything there; measured neutral on the λ path, where the support prediction of 5. is what
+replaced the V-steps).
 
 Everything works on G = XᵀX, XᵀZ, XᵀY, ‖Z‖², ‖Y‖² (:mod:`convexterrain.tral.datafit`):
 after one pass over the data (or the chunked accumulation of
@@ -100,8 +115,9 @@ DEFAULT_TOL = 1e-6
 OUTER_ANDERSON_K = 3
 # Halvings of the extrapolation step tried before it is given up (:func:`_backtrack`).
 BACKTRACK_STEPS = 6
-# Joint Newton steps on a support enlarged by the blocks that violate their zero condition
-# (:meth:`Fast._enter`), at most this many per fit before the V-step decides alone.
+# Joint Newton steps on a predicted support, or continued on the same one, after a joint step that
+# did not certify (:meth:`Fast._enter`): at most this many per fit before the V-step decides alone
+# (the guards' "support_rounds").
 ENTRY_ROUNDS = 2
 
 
@@ -466,7 +482,7 @@ class Fast(Solver):
         result.guards = {"tol": self.tol, "inner_max_iter": self.inner_max_iter, "inner_iterations": self._n_inner,
                          "gram": "eigh (singular)" if self._state.factor.singular else "cholesky",
                          "anderson_accepted": self._n_accepted, "joint_newton_accepted": self._n_joint,
-                         "support_entries": self._n_entry}
+                         "support_rounds": self._n_entry}
         return result
 
 

@@ -20,9 +20,10 @@ conjugate gradients truncated at the first direction of non-positive curvature (
 1983; every CG iterate is then a descent direction), with the block-diagonal
 preconditioner ((2M ⊗ G)⁻¹ on V, M = I + UUᵀ, from the Cholesky factor of G the fit
 holds, or (2M ⊗ (G + τI))⁻¹ when G is singular, τ the median curvature of the norms, as in
-the V-step polish of :mod:`.fast_newton`; (2VᵀGV)⁺ on U), and a backtracking (Armijo) line search on the exact F keeps
-every step a decrease. Near a non-degenerate minimiser on the pattern the steps are
-Newton steps and converge quadratically.
+the V-step polish of :mod:`.fast_newton`; (2VᵀGV)⁺ on U; an R-block stiff with its norm's curvature,
+one that has just entered, by its own Hessian block instead: :func:`_stiff_blocks`), and a backtracking
+(Armijo) line search on the exact F keeps every step a decrease. Near a non-degenerate minimiser on the
+pattern the steps are Newton steps and converge quadratically.
 
 What is not assumed. A stationary point of the restricted problem has both partial
 gradients zero, so each block step is at its optimum there *if the pattern is right*;

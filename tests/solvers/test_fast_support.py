@@ -54,8 +54,8 @@ def test_predicted_supports_give_the_v_step_routes_points(inst, monkeypatch):
     for a, b in zip(predicted, v_step):
         assert np.array_equal(a.V != 0, b.V != 0)
         assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
-    assert sum(r.guards["support_entries"] for r in predicted) >= 4
-    assert all(r.guards["support_entries"] == 0 for r in v_step)
+    assert sum(r.guards["support_rounds"] for r in predicted) >= 4
+    assert all(r.guards["support_rounds"] == 0 for r in v_step)
     fista = [sum(r.guards["inner_iterations"]["v"] for r in p) for p in (predicted, v_step)]
     assert 5 * fista[0] < fista[1]
 
