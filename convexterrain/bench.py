@@ -387,15 +387,17 @@ def bench_path(n: int, width: int, n_lams: int, time_limit: float) -> list[Row]:
     def cold():
         return [TRAL(lam1=a, lam2=b, **opts).fit(X, Y, terrain, sizes).result_ for a, b in grid]
 
+    before = _load()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExistenceWarning)  # counted in the note instead
         # The denominator of the row (docstring): the median of three cold fits at the smallest λ.
         t_one, _, _ = _measure(lambda: TRAL(lam1=grid[-1][0], lam2=grid[-1][1], **opts).fit(X, Y, terrain, sizes), 3)
         t_path, res_path, peak_p = _measure(path, 3)  # the median of three, as its denominator
+        load = f"load average {before} → {_load()} on this machine"
         t_cold, res_cold, peak_c = _measure(cold, 1)
     rel = [(a.objective - b.objective) / max(1.0, abs(b.objective)) for a, b in zip(res_path, res_cold)]
     entries = [
-        ("one cold fit (smallest λ)", t_one, float("nan"), 0.0, ""),
+        ("one cold fit (smallest λ)", t_one, float("nan"), 0.0, load),
         (f"path of {n_lams}, warm starts", t_path, float("nan"), peak_p,
          f"certified {sum(r.converged for r in res_path)}/{n_lams}; (F_path − F_cold)/F from {min(rel):.1e} to "
          f"{max(rel):.1e} (lower is better for the path); F_path at the last λ {res_path[-1].objective:.10g}"),
