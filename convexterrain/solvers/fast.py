@@ -67,8 +67,8 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
    with their norm's curvature and get their own Hessian block in the preconditioner, and a step
    the line search cuts to 1/16 ends it (a block running into its kink). With the step skipped
    that the quadratic rate already puts below ``ftol``, and an explicit G⁻¹ in its preconditioner,
-   the path went from 5.5× to about 3× one cold fit (``BENCHMARKS.md``), with no FISTA V-step after
-   its first point, the same zero patterns and every point certified.
+   the path went from 5.2–5.7× to 3.1–3.4× one cold fit at its smallest λ (``BENCHMARKS.md``, same
+   process), with no FISTA V-step after its first point, the same zero patterns, every point certified.
 
 Not used where G is positive definite: ADMM for the V-step in the eigenbasis of G (every prox
 closed form, but the rate depends on the penalty parameter against the spread of G's
