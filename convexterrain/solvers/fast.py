@@ -379,7 +379,8 @@ class Fast(Solver):
         (388 s) without certifying; with it, 33 (14 s)."""
         return self.joint and self.anderson and not self._joint_tried
 
-    def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _joint(self, problem: TRALProblem, V: np.ndarray, U: np.ndarray,
+               damped: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
         """Newton on the joint problem (:mod:`.fast_joint`) once the zero pattern of V is the
         same at two consecutive outer iterations, kept when F drops; tried again after every
         alternation that keeps the pattern, until an attempt makes no progress.
@@ -393,7 +394,7 @@ class Fast(Solver):
             return None
         F = _objective(problem, V, U)
         out = joint_newton(problem.data, self._state.factor, V, U, problem.modality_sizes, problem.lam1,
-                           problem.lam2, 0.01 * self.tol * max(1.0, abs(F)))
+                           problem.lam2, 0.01 * self.tol * max(1.0, abs(F)), damped=damped, rate_stop=self._warm)
         if out is None or not out[2] < F:
             self._joint_tried = True  # no progress on this pattern: not again until it changes
             return None
@@ -405,11 +406,11 @@ class Fast(Solver):
 
     def _enter(self, problem: TRALProblem, df_v: VStepDatafit, V: np.ndarray,
                U: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """After a joint Newton step that did not certify: the joint step again, on the support changed by
-        the zero blocks that violate their zero condition there and the non-zero blocks whose block step would
-        zero them (:func:`.fast_joint.predict_support`), or on the same support when there are none; None when
-        it made no progress or ``ENTRY_ROUNDS`` are used. Whether the support was right is again decided by the
-        next step's gaps; if not, the V-step takes over from there.
+        """After a joint Newton step from a warm start that did not certify: the joint step again, on
+        the support changed by the zero blocks that violate their zero condition there and the non-zero
+        blocks whose block step would zero them (:func:`.fast_joint.predict_support`), or on the same
+        support when there are none; None when it made no progress or ``ENTRY_ROUNDS`` are used. Whether
+        the support was right is again decided by the next step's gaps; if not, the V-step takes over.
 
         Why: along a λ path a warm point whose support must grow (a modality entering) went to a FISTA V-step
         and its Newton polish, about half the bench's path. The joint step's point is the optimum on the old
@@ -417,7 +418,10 @@ class Fast(Solver):
         bench path's 10 such points; at one a block too many, which the leaving test named after the joint
         step on the enlarged support. With this no FISTA V-step is left on that path after its first point.
         """
-        if self._n_entry >= ENTRY_ROUNDS or not self.joint or not self.anderson:
+        # Warm starts only (a λ path's points): in a cold fit the joint step's first points are far from a
+        # solution, and on the simulated data (singular G, λ = 0.3) the two rounds cost 14 outer iterations
+        # and 4.1 s against 11 and 2.8 s without them.
+        if not self._warm or self._n_entry >= ENTRY_ROUNDS or not self.joint or not self.anderson:
             return None
         sizes = problem.modality_sizes
         V_e = predict_support(df_v.G, df_v.M, df_v.B, self._state.gram_lmax, self._state.block_lmax, V, U, sizes,
@@ -428,7 +432,7 @@ class Fast(Solver):
             V_e = V
         self._n_entry += 1
         self._pattern, self._joint_tried = V_e != 0, False
-        out = self._joint(problem, V_e, U)
+        out = self._joint(problem, V_e, U, damped=True)
         # F(V_e) < F(V) is not guaranteed (the slope of a non-zero modality's A-norm is linearised): kept only
         # below F(V), so that every outer iterate still lowers F.
         return out if out is not None and _objective(problem, *out) < _objective(problem, V, U) else None

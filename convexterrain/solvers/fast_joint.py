@@ -45,20 +45,23 @@ from .fast_prox import RPlusAProx
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
-# A Newton step the line search cuts to this fraction or less ends the method (see the loop).
+# On a predicted support (``damped=True``), a Newton step the line search cuts to this fraction or
+# less ends the method (see the loop).
 DAMPED = 1 / 16
 # The preconditioner uses an explicit G⁻¹ up to this many rows (_explicit_inverse).
 EXPLICIT_INVERSE_MAX_D = 400
 
 
 def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
-                 lam1: float, lam2: float, ftol: float) -> tuple[np.ndarray, np.ndarray, float] | None:
+                 lam1: float, lam2: float, ftol: float, damped: bool = False,
+                 rate_stop: bool = False) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Newton on (V, U) with V's zero blocks fixed (module docstring): (V, U, F) or None.
 
-    Stops when the predicted decrease of a Newton step (from the quadratic model, or from the
-    quadratic rate of the last two full steps) is below ``ftol`` (absolute), after
-    ``NEWTON_MAX_ITER`` steps, when no step decreases F, or when the line search cuts a step to
-    ``DAMPED`` or less. ``None`` when it cannot start (an A-norm kink, V = 0) or made no progress.
+    Stops when the predicted decrease of a Newton step (from the quadratic model, or with
+    ``rate_stop`` from the quadratic rate of the last two full steps) is below ``ftol`` (absolute), after
+    ``NEWTON_MAX_ITER`` steps, when no step decreases F, or, with ``damped``, when the line search
+    cuts a step to ``DAMPED`` or less. ``None`` when it cannot start (an A-norm kink, V = 0) or made
+    no progress.
     """
     mod_on = np.sqrt(BlockSums(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
     if not mod_on.any():
@@ -197,18 +200,23 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
             break
         t, (X, W, GX), fx = step
         moved = True
-        # −slope/2 is the decrease the quadratic model predicts for the full step. A step cut to t ≤ DAMPED
-        # by the line search says the model is wrong at that scale: a block is running into its kink at zero
-        # (on the bench's λ path, where a block entered that the V-step then zeroed, ten such steps with
-        # t = 2⁻³ to 2⁻¹⁹ each lowered F by less than 1e-6 of it). The V-step decides there instead.
-        if (t == 1.0 and -0.5 * slope <= ftol) or t <= DAMPED:
+        # −slope/2 is the decrease the quadratic model predicts for the full step. On a predicted support a
+        # step cut to t ≤ DAMPED by the line search says the model is wrong at that scale: a block is running
+        # into its kink at zero (on the bench's λ path, where a block entered that the V-step then zeroed, ten
+        # such steps with t = 2⁻³ to 2⁻¹⁹ each lowered F by less than 1e-6 of it); the caller decides there
+        # instead. Not on the alternation's own support: at the bench's half-zero λ (d = 1000) the damped
+        # steps along the valley were progress, and stopping on them cost 21 outer iterations instead of 17.
+        if (t == 1.0 and -0.5 * slope <= ftol) or (damped and t <= DAMPED):
             break
         # Two full steps in a row: at the quadratic rate the next decrease is δ_k³/δ_{k−1}² (the error e_k
         # squares, δ ∝ e²). When that is below ftol the step is not computed: on the bench's λ path it took
         # 39 CG iterations for a decrease 50× below ftol, at every warm point. The caller's gaps decide as
-        # before; a point they do not certify gets the step after all (Fast._enter).
+        # before; a point they do not certify gets the step after all (Fast._enter, warm starts only, hence
+        # ``rate_stop``: in a cold fit an early stop costs an outer iteration, 11 instead of 9 on the simulated
+        # data at λ = 0.3).
         delta = -0.5 * slope
-        if t == 1.0 and delta_prev is not None and delta < delta_prev and delta**3 <= ftol * delta_prev**2:
+        if (rate_stop and t == 1.0 and delta_prev is not None and delta < delta_prev
+                and delta**3 <= ftol * delta_prev**2):
             break
         delta_prev = delta if t == 1.0 else None
     if not moved or not fx < f_start or not (np.all(np.isfinite(X)) and np.all(np.isfinite(W))):

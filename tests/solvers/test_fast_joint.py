@@ -33,11 +33,7 @@ def _gaps(data, V, U, sizes, lam1, lam2):
 def test_joint_newton_reaches_a_certified_partial_optimum_on_the_pattern():
     """From a few plain alternations at a λ with a zero modality, the joint step must keep
     the zero blocks exactly zero, lower F, and land where both block gaps are below 1e-9
-    (a wrong Hessian, or a step that ignored U, would need far more than its 10 steps).
-
-    ftol bounds the decrease still to come (second order in the gradient), the gaps are first order:
-    at ftol = 1e-12 F Newton stops, by its quadratic rate, one step before the gaps pass 1e-9 (at 2e-8,
-    F within 5e-15 of the next step's); 1e-13 F asks for that step."""
+    (a wrong Hessian, or a step that ignored U, would need far more than its 10 steps)."""
     X, Y, Z, sizes = _instance()
     lam = float(np.median(modality_thresholds(X, Z, sizes)))
     data = LeastSquaresData.compressed(X, Y, Z)
@@ -46,7 +42,7 @@ def test_joint_newton_reaches_a_certified_partial_optimum_on_the_pattern():
     V0, U0 = rough.V, rough.U
     zero = V0 == 0
     assert zero.any() and not zero.all()
-    out = joint_newton(data, GramFactor(data.gram), V0, U0, sizes, lam, lam, ftol=1e-13 * p.objective(V0, U0))
+    out = joint_newton(data, GramFactor(data.gram), V0, U0, sizes, lam, lam, ftol=1e-12 * p.objective(V0, U0))
     assert out is not None
     V, U, F = out
     assert np.all(V[zero] == 0)
@@ -121,3 +117,17 @@ def test_explicit_inverse_of_the_preconditioner():
     inv = _explicit_inverse(GramFactor(G))
     assert np.allclose(inv, inv.T, rtol=0, atol=0) and np.allclose(inv @ G, np.eye(12), atol=1e-10)
     assert _explicit_inverse(GramFactor(A[:5].T @ A[:5])) is None
+
+
+def test_rate_stop_skips_only_a_step_whose_decrease_is_below_ftol():
+    """With ``rate_stop`` the last Newton step, whose decrease the quadratic rate of the two before puts
+    below ftol, is not taken: F ends above the full run's by more than 0 and at most ftol."""
+    X, Y, Z, sizes = _instance()
+    lam = float(np.median(modality_thresholds(X, Z, sizes)))
+    data = LeastSquaresData.compressed(X, Y, Z)
+    p = TRALProblem(data, sizes, lam, lam)
+    rough = solve(p, Fast(tol=1e-3, max_iter=8, anderson=False))
+    ftol = 1e-12 * p.objective(rough.V, rough.U)
+    full = joint_newton(data, GramFactor(data.gram), rough.V, rough.U, sizes, lam, lam, ftol=ftol)
+    early = joint_newton(data, GramFactor(data.gram), rough.V, rough.U, sizes, lam, lam, ftol=ftol, rate_stop=True)
+    assert 0 < early[2] - full[2] <= ftol
