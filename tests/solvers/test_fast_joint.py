@@ -119,15 +119,21 @@ def test_explicit_inverse_of_the_preconditioner():
     assert _explicit_inverse(GramFactor(A[:5].T @ A[:5])) is None
 
 
-def test_rate_stop_skips_only_a_step_whose_decrease_is_below_ftol():
-    """With ``rate_stop`` the last Newton step, whose decrease the quadratic rate of the two before puts
-    below ftol, is not taken: F ends above the full run's by more than 0 and at most ftol."""
+def test_rate_stop_ends_early_and_close():
+    """With ``rate_stop`` Newton ends before the full run (F higher by more than 0) and close to it.
+
+    The skipped decrease is a prediction from the rate of the two steps before, not a bound: here at
+    ftol = 1e-8 F the run ends 1.3e-8 above the full one (3e-11 of F), at ftol = 1e-6 F 4.2e-4 above,
+    just over that ftol (3.8e-4), before the rate is quadratic. Hence only warm starts use it, where the
+    gaps decide and a point they do not certify gets the Newton step continued (Fast._enter)."""
     X, Y, Z, sizes = _instance()
     lam = float(np.median(modality_thresholds(X, Z, sizes)))
     data = LeastSquaresData.compressed(X, Y, Z)
     p = TRALProblem(data, sizes, lam, lam)
     rough = solve(p, Fast(tol=1e-3, max_iter=8, anderson=False))
-    ftol = 1e-12 * p.objective(rough.V, rough.U)
-    full = joint_newton(data, GramFactor(data.gram), rough.V, rough.U, sizes, lam, lam, ftol=ftol)
-    early = joint_newton(data, GramFactor(data.gram), rough.V, rough.U, sizes, lam, lam, ftol=ftol, rate_stop=True)
-    assert 0 < early[2] - full[2] <= ftol
+    F0 = p.objective(rough.V, rough.U)
+    full = joint_newton(data, GramFactor(data.gram), rough.V, rough.U, sizes, lam, lam, ftol=1e-8 * F0)
+    early = joint_newton(data, GramFactor(data.gram), rough.V, rough.U, sizes, lam, lam, ftol=1e-8 * F0,
+                         rate_stop=True)
+    assert np.array_equal(early[0] != 0, full[0] != 0)
+    assert 0 < early[2] - full[2] <= 1e-9 * F0
