@@ -64,10 +64,11 @@ d = 300 and n = 4000, d = 1000 in 10 equal modalities, c = 5, r = 2, paper λ):
    enter, the blocks whose own block step would zero them leave, and the joint step runs again on
    that support; the gaps decide as before, FISTA only if they do not certify. Two changes to the
    joint step made those points certify: blocks that have just entered (‖V_b‖ ~ 1e-6) are stiff
-   with their norm's curvature and get their own Hessian block in the preconditioner, and a step
-   the line search cuts to 1/16 ends it (a block running into its kink). With the step skipped
-   that the quadratic rate already puts below ``ftol``, and an explicit G⁻¹ in its preconditioner,
-   the path went from 5.2–5.7× to 3.1–3.4× one cold fit at its smallest λ (``BENCHMARKS.md``, same
+   with their norm's curvature and get their own Hessian block in the preconditioner, and on a
+   predicted support a step the line search cuts to 1/16 ends it (a block running into its kink).
+   With the step skipped that the quadratic rate already puts below ``ftol`` (warm starts only: in
+   a cold fit an early stop costs an outer iteration), and an explicit G⁻¹ in its preconditioner,
+   the path went from 5.4–5.9× to 3.0–3.1× one cold fit at its smallest λ (``BENCHMARKS.md``, same
    process), with no FISTA V-step after its first point, the same zero patterns, every point certified.
 
 Not used where G is positive definite: ADMM for the V-step in the eigenbasis of G (every prox
