@@ -20,6 +20,7 @@ rows say so.
 
 from __future__ import annotations
 
+import copy
 import csv
 import io
 import platform
@@ -477,12 +478,15 @@ def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: st
         warnings.simplefilter("ignore", ExistenceWarning)
         model = TRAL(solver="fast", tol=1e-6).fit(ds.X, ds.Y, ds.terrain, ds.modality_sizes)
     d = ds.X.shape[1]
+    threaded = copy.copy(model).set_params(n_jobs=-1)  # one thread per CPU, the same fitted arrays
+    every = f"n_jobs=-1: {threaded._threads()} threads"
     W, b = model.V_ @ model.U_, model.intercept_ @ model.U_
     W32, b32 = W.astype(np.float32), b.astype(np.float32)
     f32, head = np.float32, f"d = {d}{label}, r = 2, c = 5, {n_frames} frames"
     f64 = np.random.default_rng(1).standard_normal((n_frames, d))
     rows = _batch_section(f"prediction, float64 frames, {head}", f64, {
         "TRAL.predict": lambda: model.predict(f64),
+        f"TRAL.predict, {every}": lambda: threaded.predict(f64),
         "TRAL.predict_terrain": lambda: model.predict_terrain(f64),
         "TRAL.predict(dtype=float32) (frames rounded per block)": lambda: model.predict(f64, dtype=f32),
         "x @ W + b (no validation)": lambda: f64 @ W + b,
@@ -496,6 +500,7 @@ def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: st
     f64 = None  # free the float64 frames before timing the float32 ones
     rows += _batch_section(f"prediction, float32 frames, {head}", frames32, {
         "TRAL.predict(dtype=float32)": lambda: model.predict(frames32, dtype=f32),
+        f"TRAL.predict(dtype=float32), {every}": lambda: threaded.predict(frames32, dtype=f32),
         "TRAL.predict_terrain(dtype=float32)": lambda: model.predict_terrain(frames32, dtype=f32),
         "TRAL.predict (float64 arithmetic, the default)": lambda: model.predict(frames32),
         "x @ W + b in float32 (no validation)": lambda: frames32 @ W32 + b32,

@@ -15,13 +15,17 @@ data as given. The solvers are unchanged: every treatment is a transformation of
 from __future__ import annotations
 
 import math
+import os
+import queue
 import warnings
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from scipy.linalg.blas import dgemv as _gemv
 from scipy.linalg.blas import sgemv as _sgemv
 from sklearn.base import BaseEstimator
+from threadpoolctl import threadpool_limits
 
 from ._validation import (
     as_float_matrix,
@@ -91,6 +95,11 @@ class TRAL(BaseEstimator):
     modality_sizes : sequence of int or None
         Sizes d_1..d_m of the feature modalities, summing to d (as ``groups`` of skglm's
         ``GroupLasso``). May instead be given to :meth:`fit` (the earlier signature).
+    n_jobs : int or None, default None
+        Threads for :meth:`predict`, :meth:`decision_function` and :meth:`predict_terrain` on
+        many frames (scikit-learn's convention: None is 1, -1 every CPU, -2 all but one). Each
+        thread takes a contiguous range of the frames; the results are the same bytes as with
+        one thread. The fit does not use it.
 
     Attributes
     ----------
@@ -118,6 +127,7 @@ class TRAL(BaseEstimator):
         fit_intercept: bool | str = True,
         solver_options: dict | None = None,
         modality_sizes: Sequence[int] | None = None,
+        n_jobs: int | None = None,
     ) -> None:
         self.lam1 = lam1
         self.lam2 = lam2
@@ -128,6 +138,7 @@ class TRAL(BaseEstimator):
         self.fit_intercept = fit_intercept
         self.solver_options = solver_options
         self.modality_sizes = modality_sizes
+        self.n_jobs = n_jobs
 
     # ------------------------------------------------------------- sklearn API
     @classmethod
@@ -321,6 +332,15 @@ class TRAL(BaseEstimator):
                                                     mode)
         return cached
 
+    def _threads(self) -> int:
+        """``n_jobs`` as a number of threads (scikit-learn's convention, as joblib's ``effective_n_jobs``)."""
+        n_jobs = self.n_jobs
+        if n_jobs is None:
+            return 1
+        if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
+            raise ValueError(f"n_jobs must be None or a non-zero integer, got {n_jobs!r}")
+        return int(n_jobs) if n_jobs > 0 else max(1, (os.cpu_count() or 1) + 1 + int(n_jobs))
+
     def predict(self, X: object, *, dtype: object = np.float64) -> np.ndarray:
         """Controls ``ŷ = Uᵀ(Vᵀx + b)`` (Eq. 6 with the intercept): (n, r) for frames X (n, d),
         (r,) for one frame x (d,).
@@ -340,12 +360,12 @@ class TRAL(BaseEstimator):
             ``γ_{d+3} (Σ_l |w_l x_l| + |b|)`` with ``γ_k = k u / (1 − k u)``, ``u = 2⁻²⁴``
             (w, b: its row of the float64 read-out; :class:`_Readout` states the bound in full).
         """
-        return self._readout().apply(X, "controls", self.n_features_in_, dtype)
+        return self._readout().apply(X, "controls", self.n_features_in_, dtype, self._threads())
 
     def decision_function(self, X: object, *, dtype: object = np.float64) -> np.ndarray:
         """Terrain scores ``Vᵀx`` plus the intercept: (n, c), or (c,) for one frame (d,);
         ``dtype`` as in :meth:`predict`."""
-        return self._readout().apply(X, "scores", self.n_features_in_, dtype)
+        return self._readout().apply(X, "scores", self.n_features_in_, dtype, self._threads())
 
     def predict_terrain(self, X: object, *, dtype: object = np.float64) -> np.ndarray:
         """Terrain label of the largest score: (n,), or one label for one frame (d,).
@@ -353,7 +373,7 @@ class TRAL(BaseEstimator):
         With ``dtype=np.float32`` a label can differ from float64's only where the float64
         scores of the two best classes are closer than the sum of their bounds (:meth:`predict`).
         """
-        return self.classes_[self._readout().apply(X, "terrain", self.n_features_in_, dtype)]
+        return self.classes_[self._readout().apply(X, "terrain", self.n_features_in_, dtype, self._threads())]
 
     def score(self, X: object, Y: object) -> float:
         """Coefficient of determination R² of the controls (scikit-learn's regressor score)."""
@@ -470,9 +490,9 @@ class _Readout:
             self.parts32 = self._split(WT, bias)
         return self.parts32
 
-    def apply(self, X: object, what: str, d: int, dtype: object = np.float64) -> np.ndarray:
+    def apply(self, X: object, what: str, d: int, dtype: object = np.float64, threads: int = 1) -> np.ndarray:
         """``what`` ∈ {"controls", "scores", "terrain"} (class indices) for frames X (n, d) or
-        one frame (d,), in ``dtype`` (float64 or float32) arithmetic."""
+        one frame (d,), in ``dtype`` (float64 or float32) arithmetic, on up to ``threads`` threads."""
         try:
             single = _PRECISIONS[np.dtype(dtype)]
         except (TypeError, KeyError):
@@ -498,23 +518,75 @@ class _Readout:
                 best = scores.index(max(scores))  # the first largest, as np.argmax
                 return best if X.ndim == 1 else np.array([best])
             return out[keep] if X.ndim == 1 else out[None, keep]
-        # inf · 0 and overflows are refused with a DataError below, not also warned about.
-        with np.errstate(over="ignore", invalid="ignore"):
-            return _apply_blocks(X, W, b, keep, what == "terrain")
+        return _apply_blocks(X, W, b, keep, what == "terrain", threads)
 
 
-def _apply_blocks(X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terrain: bool) -> np.ndarray:
-    """``W @ blockᵀ + b`` over X's rows, in W's type, the Σx row checked per chunk."""
+def _apply_blocks(X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terrain: bool,
+                  threads: int = 1) -> np.ndarray:
+    """``W @ blockᵀ + b`` over X's rows, in W's type, the Σx row checked per chunk, on up to
+    ``threads`` threads (numpy's products release the GIL), each with its own buffers."""
     (n, d), m = X.shape, W.shape[0]
     step = max(1, min(PREDICT_BLOCK_BYTES // (W.itemsize * d), PREDICT_BLOCK_OUTPUTS // m, 10**6 // (m * d)))
     chunk = step * max(1, PREDICT_CHUNK_ROWS // step)
     result = np.empty(n, dtype=np.intp) if terrain else np.empty((n, m - 1), dtype=W.dtype)
-    buf = np.empty((m, min(chunk, n)), dtype=W.dtype)
-    # Frames of another type than W's are converted one block at a time into one buffer
-    # (numpy's mixed-type product converted each block into a fresh array, 2-8x slower).
-    conv = np.empty((min(step, n), d), dtype=W.dtype) if X.dtype != W.dtype else None
+    # Below two chunks per thread the threads' start-up costs more than the work it shares.
+    threads = max(1, min(threads, n // (2 * chunk)))
+    if threads == 1:
+        bufs = _ChunkBuffers(X, W, step, chunk)
+        for a in range(0, n, chunk):
+            _apply_chunk(X, W, b, keep, result, a, step, chunk, bufs)
+        return result
+    # Chunks are handed out in order from one queue rather than cut into one fixed range per
+    # thread: on a shared machine a thread whose core is busy then takes fewer chunks instead
+    # of finishing last (fixed halves were slower than one thread whenever the other core was loaded).
+    todo: queue.SimpleQueue[int] = queue.SimpleQueue()
     for a in range(0, n, chunk):
-        rows = min(chunk, n - a)
+        todo.put(a)
+    failed: dict[int, DataError] = {}
+
+    def work() -> None:
+        bufs = _ChunkBuffers(X, W, step, chunk)
+        while not failed:
+            try:
+                a = todo.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                _apply_chunk(X, W, b, keep, result, a, step, chunk, bufs)
+            except DataError as exc:
+                failed[a] = exc
+    # One BLAS thread per worker: workers each calling a multi-threaded BLAS oversubscribe the
+    # cores (the blocks are too small for BLAS threads to pay anyway, PREDICT_BLOCK_OUTPUTS).
+    with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(threads) as pool:
+        for future in [pool.submit(work) for _ in range(threads)]:
+            future.result()
+    if failed:
+        # Every chunk before a failed one was handed out before it and finished, so the
+        # first failed chunk holds the first bad row.
+        raise failed[min(failed)]
+    return result
+
+
+class _ChunkBuffers:
+    """One worker's buffers: the chunk's outputs, and the frames of a block converted to W's
+    type (numpy's mixed-type product converted each block into a fresh array, 2-8x slower)."""
+
+    __slots__ = ("out", "conv")
+
+    def __init__(self, X: np.ndarray, W: np.ndarray, step: int, chunk: int) -> None:
+        n, d = X.shape
+        self.out = np.empty((W.shape[0], min(chunk, n)), dtype=W.dtype)
+        self.conv = np.empty((min(step, n), d), dtype=W.dtype) if X.dtype != W.dtype else None
+
+
+def _apply_chunk(X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, result: np.ndarray, a: int, step: int,
+                 chunk: int, bufs: _ChunkBuffers) -> None:
+    """Rows ``a:a + chunk`` of :func:`_apply_blocks` into ``result``, block by block."""
+    rows = min(chunk, X.shape[0] - a)
+    buf, conv = bufs.out, bufs.conv
+    # inf · 0 and overflows are refused with a DataError below, not also warned about. Here,
+    # not around the caller: numpy's error state is per thread (a context variable).
+    with np.errstate(over="ignore", invalid="ignore"):
         for j in range(0, rows, step):
             block = X[a + j : a + j + step]
             if conv is not None:
@@ -523,13 +595,12 @@ def _apply_blocks(X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terr
             np.matmul(W, block.T, out=buf[:, j : j + len(block)])
         out = buf[:, :rows]
         out += b[:, None]
-        if not np.isfinite(out).all():
-            _refuse(X[a : a + rows], a, W.dtype)
-        if terrain:
-            _first_argmax(out[keep], result[a : a + rows])
-        else:
-            np.copyto(result[a : a + rows], out[keep].T)
-    return result
+    if not np.isfinite(out).all():
+        _refuse(X[a : a + rows], a, W.dtype)
+    if result.ndim == 1:
+        _first_argmax(out[keep], result[a : a + rows])
+    else:
+        np.copyto(result[a : a + rows], out[keep].T)
 
 
 def _first_argmax(S: np.ndarray, out: np.ndarray) -> None:

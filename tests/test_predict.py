@@ -2,6 +2,7 @@
 frames read as they are, blocks and chunks, the validation that the fused finite check
 replaces, and the opt-in float32 arithmetic against its error bound."""
 
+import threading
 import warnings
 
 import numpy as np
@@ -119,6 +120,59 @@ def test_non_finite_frames_are_refused_even_in_a_zeroed_modality(sparse_model, d
                 method(frames, dtype=np.float32)
             with pytest.raises(ct.DataError, match=r"1 NaN or Inf value\(s\)$"):
                 method(frames[123], dtype=np.float32)
+
+
+def test_threads_give_the_same_bytes_and_do_every_chunk_once(fitted, ds, monkeypatch):
+    monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 7)  # 7-row blocks
+    monkeypatch.setattr(est_module, "PREDICT_CHUNK_ROWS", 14)  # 22 chunks of 14 rows, the last 6
+    calls = []
+    real = est_module._apply_chunk
+
+    def spy(X, W, b, keep, result, a, *rest):
+        calls.append((a, threading.get_ident()))
+        real(X, W, b, keep, result, a, *rest)
+
+    monkeypatch.setattr(est_module, "_apply_chunk", spy)
+    X32 = ds.X.astype(np.float32)
+    main = threading.get_ident()
+    try:
+        for name in ("predict", "decision_function", "predict_terrain"):
+            for frames, dtype in ((ds.X, np.float64), (X32, np.float32), (ds.X, np.float32)):
+                calls.clear()
+                one = getattr(fitted.set_params(n_jobs=None), name)(frames, dtype=dtype)
+                assert {t for _, t in calls} == {main}
+                calls.clear()
+                three = getattr(fitted.set_params(n_jobs=3), name)(frames, dtype=dtype)
+                assert sorted(a for a, _ in calls) == list(range(0, 300, 14))  # each chunk once
+                assert main not in {t for _, t in calls}  # done by the workers
+                assert three.dtype == one.dtype and three.tobytes() == one.tobytes()
+    finally:
+        fitted.set_params(n_jobs=None)
+
+
+def test_threads_name_the_first_bad_row(sparse_model, ds, monkeypatch):
+    est, col = sparse_model
+    monkeypatch.setattr(est_module, "PREDICT_BLOCK_BYTES", 8 * 14 * 7)
+    monkeypatch.setattr(est_module, "PREDICT_CHUNK_ROWS", 14)
+    try:
+        for n_jobs in (-1, 2):  # -1: every CPU, which may be one
+            est.set_params(n_jobs=n_jobs)
+            X = ds.X.copy()
+            X[250, col] = np.nan
+            with pytest.raises(ct.DataError, match=r"\(first in row 250\)"):
+                est.predict(X)
+            X[100, col] = np.inf  # an earlier chunk: its error is the one raised, whichever thread sees it first
+            with pytest.raises(ct.DataError, match=r"1 NaN or Inf value\(s\) \(first in row 100\)"):
+                est.predict(X)
+    finally:
+        est.set_params(n_jobs=None)
+
+
+@pytest.mark.parametrize("bad", [0, 1.5, True, "2"])
+def test_n_jobs_must_be_a_non_zero_integer(fitted, ds, bad):
+    with pytest.raises(ValueError, match="n_jobs must be None or a non-zero integer"):
+        fitted.set_params(n_jobs=bad).predict(ds.X)
+    fitted.set_params(n_jobs=None)
 
 
 def test_overflowing_and_malformed_frames_are_refused(fitted, ds):
