@@ -239,7 +239,7 @@ class Fast(Solver):
 
     The result's ``converged`` is true iff both gaps met ``tol``; ``certificate`` holds
     them. When a block step hits ``inner_max_iter`` the loop stops with status
-    ``"inner_max_iter: ..."`` and the last certified point.
+    ``"inner_max_iter: ..."`` at the last point (the V-step's own last point when it is lower).
     """
 
     name = "fast"
@@ -300,7 +300,10 @@ class Fast(Solver):
             # Inexact alternation: far from a partial optimum, solving a block step to the
             # final tolerance is wasted; each step is solved to a tenth of the gap just
             # measured, and to tol/2 once that is below tol.
-            inner = max(0.5 * tol, 0.1 * self._vgap.relative)
+            # A relative gap above 1 says little (the bound is loose there), and a tenth of it
+            # let a V-step return F = 10644 from a start at F = 163 (λ1 = 0 on the simulated data):
+            # the target is at most 0.1.
+            inner = max(0.5 * tol, 0.1 * min(self._vgap.relative, 1.0))
             # FISTA's own Newton polish (V alone) costs about a joint Newton step: it is kept for
             # V-steps near the final tolerance (a λ path's new zero pattern, say) and where the
             # joint step does not apply, and skipped while the alternation is still far off.
@@ -309,6 +312,10 @@ class Fast(Solver):
                 res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
                                      max_iter=self.inner_max_iter, polish=polish)
             except SolverError as exc:
+                # The V-step's last point, uncertified, when it is lower than where it started.
+                last = getattr(exc, "x", None)
+                if last is not None and _objective(problem, last, U) < _objective(problem, V, U):
+                    V = last
                 raise StepInterrupted(f"inner_max_iter: {exc}", V, U) from exc
             V, self._n_inner["v"] = res_v.x, self._n_inner["v"] + res_v.n_iter
         df_u = UStepDatafit.from_data(data, V)
@@ -317,7 +324,7 @@ class Fast(Solver):
             # The gap measured here (Γ from the directions of V^jU) can be 100× above the one the
             # last U-step certified with its ADMM Γ; a tenth of it alone was a fixed point that
             # never reached tol (issue 9, n = 5, d = 4). The smaller of the two sets the target.
-            inner = max(0.5 * tol, 0.1 * min(self._ugap.relative, self._u_rel))
+            inner = max(0.5 * tol, 0.1 * min(self._ugap.relative, self._u_rel, 1.0))
             try:
                 res_u = solve_u_step(df_u, V, sizes, lam2, U, rtol=inner, max_iter=self.inner_max_iter)
             except SolverError as exc:

@@ -225,6 +225,52 @@ def v_step_gap(
         # when G has weakly curved directions cut as null (its κ stayed at 0.6 on the
         # simulated data where the scaled point gives 1e-3): not used.
         return Gap(max(best, 0.0), F)
+    candidates = [(Gam, T)]
+    if lam1 == 0 and use_a:
+        # The scaled gradient as the A-part: Γ = θ N (U⁺)ᵀ, so that ΓUᵀ = θ N P_U (P_U the projector
+        # onto range(U)), θ = min(1, λ2 / max_j ‖(N (U⁺)ᵀ)_j‖_F). At the minimiser N = Γ*Uᵀ, so
+        # N (U⁺)ᵀ = Γ* (U⁺U)ᵀ is in the balls and in range(G) (N is): θ → 1 and its part off range(G),
+        # which κ pays for, is the rounding of N there. The solver's Γ (ADMM's scaled dual) reaches
+        # range(G) only as ADMM converges: on histogram designs its κ kept TRAL fits at λ1 = 0 from
+        # certifying (3 of 4 draws of tests/solvers/test_fast_rank_deficient.py's loud instances).
+        G0 = N @ np.linalg.pinv(U).T
+        top = float(np.sqrt(group_sq_norms(G0, sizes).sum(axis=1)).max(initial=0.0))
+        theta = 1.0 if top <= lam2 else lam2 / top
+        candidates.append((theta * G0, theta * (G0 @ U.T)))
+    for Gam_c, T_c in candidates:
+        best = min(best, _clipped_gap(datafit, factor, grad, N, V, F, pen, Gam_c, T_c, sizes, lam1, lam2, use_a))
+    return Gap(max(best, 0.0), F)
+
+
+def unresolved_gradient(datafit: VStepDatafit, factor: GramFactor, V: np.ndarray, grad: np.ndarray) -> bool:
+    """Whether ∇q(V) has more than the rounding of forming it along the directions cut from range(G).
+
+    The clipped dual point's excess ⟨E, G⁺EM⁻¹⟩ omits E's part along those directions. That is right
+    for exactly flat directions, where ∇q = 2(GVM − B) has no component but rounding. A direction of
+    real but unresolved curvature g (below G's resolution, not below X's) has a component e that does
+    not vanish at the V-step's minimiser (with λ1 = 0 the columns of V off range(U) are unpenalised
+    least squares) and allows a decrease e²/g that G cannot bound. Along a cut direction GVM is
+    rounding, so this is a property of B = XᵀZ: the data carry signal along directions G does not
+    resolve. Measured on histogram designs whose bins sum to 1 + 1e-7·noise instead of 1
+    (tests/solvers/test_fast_rank_deficient.py): without this test the gap claimed 1e-8 where
+    Clarabel, on X, found F lower by 0.31 to 2.6; with exact histograms it certifies as before.
+    """
+    if not factor.singular:
+        return False
+    # Componentwise γ(|G||V||M| + |B|), γ = 16(d + c)u; the rounding of B itself (formed in one pass
+    # over the samples) is taken to be within it.
+    G, M, B = datafit.G, datafit.M, datafit.B
+    scale = float(np.linalg.norm(np.abs(G) @ np.abs(V) @ np.abs(M)) + np.linalg.norm(B))
+    return bool(np.linalg.norm(factor.null_part(grad)) > 16.0 * sum(V.shape) * np.finfo(float).eps * scale)
+
+
+def _clipped_gap(datafit: VStepDatafit, factor: GramFactor, grad: np.ndarray, N: np.ndarray, V: np.ndarray,
+                 F: float, pen: float, Gam: np.ndarray | None, T: np.ndarray, sizes: tuple[int, ...], lam1: float,
+                 lam2: float, use_a: bool) -> float:
+    """The gap at the clipped dual point S = A_S + T (T = ΓUᵀ), its part off range(G) paid for by κ
+    (module docstring); ∞ where :func:`unresolved_gradient` holds."""
+    if unresolved_gradient(datafit, factor, V, grad):
+        return float("inf")
     rem = N - T
     if lam1 > 0:
         bn = np.sqrt(group_sq_norms(rem, sizes))
@@ -242,8 +288,7 @@ def v_step_gap(
         kappa = _kappa(F, 0.0, lam1, b, lam2)
     E = 0.5 * (grad + S_r)
     excess = float(np.sum(E * np.linalg.solve(datafit.M, factor.solve(E).T).T))
-    gap = excess + pen - float(np.sum(S_r * V)) + kappa
-    return Gap(max(min(gap, best), 0.0), F)
+    return excess + pen - float(np.sum(S_r * V)) + kappa
 
 
 def u_step_gap(datafit: UStepDatafit, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...], lam2: float,

@@ -51,7 +51,7 @@ from ..tral.groups import modality_slices
 from ..tral.norms import ANorm, RNorm
 from ..tral.prox import block_minimize, prox_a_rotated
 from .fast_admm import admm_v_step
-from .fast_gap import Gap, GramFactor, v_step_gap
+from .fast_gap import Gap, GramFactor, unresolved_gradient, v_step_gap
 from .fast_newton import newton_polish
 from .fast_prox import RPlusAProx
 
@@ -163,10 +163,19 @@ def solve_v_step(
         run, method = partial(_fista, polish=polish), "fista"
     V, gap, n_iter = run(df, state, sizes, lam1, lam2, U, V0.copy(), rtol, max_iter, time_limit, t0)
     if gap.relative > rtol:
-        raise SolverError(
-            f"fast V-step ({method}) stopped after {n_iter} iterations at relative gap {gap.relative:.3g} > {rtol:g}",
+        why = ""
+        if lam1 == 0 and coupled and unresolved_gradient(df, state.factor, V, df.gradient(V)):
+            why = ("; λ1 = 0 and XᵀZ has a component along directions of G = XᵀX below its resolution (features "
+                   "collinear up to a small perturbation, e.g. histogram bins that sum to 1 only approximately, beside "
+                   "the constant feature): the least-squares part of this V-step is not determined from G and no gap "
+                   "can certify it; λ1 > 0 certifies (docs/mathematics.md §11)")
+        err = SolverError(
+            f"fast V-step ({method}) stopped after {n_iter} iterations at relative gap {gap.relative:.3g} > {rtol:g}"
+            f"{why}",
             solver="fast", status="time_limit" if time_limit and time.perf_counter() - t0 >= time_limit else "max_iter",
         )
+        err.x = V  # the last point, which the caller may keep if it is better than its start
+        raise err
     return StepResult(V, gap, n_iter, time.perf_counter() - t0, method)
 
 

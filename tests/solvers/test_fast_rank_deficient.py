@@ -162,6 +162,44 @@ def test_v_step_on_singular_g_is_admm_and_reaches_clarabel(seed, mix):
         assert np.all(an[anc <= 1e-7 * anc.max()] <= 1e-12 * np.linalg.norm(own.x) * np.linalg.norm(U, 2))
 
 
+def _perturbed_loud_instance(seed: int, eps: float):
+    """loud_histogram_instance with each row of the first histogram scaled by 1 + eps·noise: its bins
+    then sum to 1 + O(eps), and the flat direction (bins against the constant feature) becomes a
+    direction of real curvature far below G's resolution (the shape of the simulated features)."""
+    X, Y, Z, sizes = loud_histogram_instance(seed)
+    X = X.copy()
+    X[:, :8] *= 1.0 + eps * np.random.default_rng(seed).standard_normal((X.shape[0], 1))
+    return X, Y, Z, sizes
+
+
+@pytest.mark.parametrize(("seed", "eps", "mix"), [
+    (0, 0.0, 0.2), (3, 0.0, 0.2), (1, 0.0, 0.05),  # exact histograms: did not certify before (inner_max_iter)
+    (2, 1e-6, 0.2), (3, 1e-7, 0.05),  # perturbed: certified before at gaps 6e-11 and 2e-13, F 0.69 and 2.6 too high
+])
+def test_v_step_certificate_at_lam1_zero_is_sound_or_refused(seed, eps, mix):
+    """λ1 = 0 on a singular G: a TRAL fit with ``fast`` and then its V-step at the fit's U either certify
+    a gap that Clarabel (on X, which resolves the perturbed direction) confirms, or say that G cannot
+    resolve the V-step (fast_gap.unresolved_gradient). Exact histograms certify."""
+    X, Y, Z, sizes = _perturbed_loud_instance(seed, eps)
+    lam2 = mix * ct.lambda_max(X, Z, sizes)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = ct.TRAL(lam1=0.0, lam2=lam2, solver="fast", max_iter=100, fit_intercept=False).fit(X, Y, Z.argmax(1),
+                                                                                                 sizes)
+    U = fit.U_
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, 0.0, lam2)
+    Fc = p.objective(ct.solve_v_step(X, Y, Z, U, sizes, 0.0, lam2, solver="clarabel"), U)
+    try:
+        own = fast.v_step(LeastSquaresData.compressed(X, Y, Z), sizes, 0.0, lam2, U, rtol=1e-9)
+    except ct.SolverError as exc:
+        assert eps > 0 and "not determined from G" in str(exc)
+        assert not fit.converged_
+        return
+    assert eps == 0 and fit.converged_
+    assert p.objective(own.x, U) - own.gap.gap <= Fc + 1e-9 * Fc  # the certified lower bound holds
+    assert p.objective(own.x, U) <= Fc + 1e-7 * Fc
+
+
 def test_tral_fast_on_a_small_simulated_dataset(small_sim):
     """The simulated features (d = 561 > n = 40, histograms, the bias column): fast certifies the
     paper's λ and its point is a partial optimum by Clarabel's block steps too. Measured: 1.4 s and
