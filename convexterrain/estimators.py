@@ -252,8 +252,8 @@ class TRAL(BaseEstimator):
         and every result carries its duality-gap ``certificate``; without a start given in
         ``solver_options``, the first point is entered from (0, 0), the exact solution above
         the grid (:func:`~convexterrain.solvers.fast.path_entry`); where the support must change
-        between points, the solver predicts it from the previous solution's zero conditions
-        (:func:`~convexterrain.solvers.fast_joint.predict_support`), its gaps deciding. Order the grid
+        between points, the solver predicts it from the zero conditions at its warm Newton step's
+        point (:func:`~convexterrain.solvers.fast_joint.predict_support`), its gaps deciding. Order the grid
         from large to small λ (the usual path direction: solutions grow from zero). The estimator ends
         fitted at the last point; every point's full result is returned.
         """
