@@ -278,6 +278,7 @@ class Fast(Solver):
         self._n_accepted, self._t, self._extrapolated = 0, 0, False
         self._pattern: np.ndarray | None = None
         self._joint_tried, self._n_joint = False, 0
+        self._after_joint = False  # the last step was a joint Newton step
         # No gap is measured before the first step (a run with max_iter = 0 certifies nothing).
         self._vgap = self._ugap = Gap(float("inf"), float("nan"))
         self._n_inner = {"v": 0, "u": 0}
@@ -294,6 +295,7 @@ class Fast(Solver):
                 joint = self._joint(problem, V, U)
                 if joint is not None:
                     return joint
+        after_joint, self._after_joint = self._after_joint, False
         df_v = VStepDatafit.from_data(data, U)
         self._vgap = _v_gap(df_v, self._state, V, U, sizes, lam1, lam2, tol)
         if self._vgap.gap > rtol_abs:
@@ -306,6 +308,10 @@ class Fast(Solver):
             # joint step does not apply, and skipped while the alternation is still far off.
             try:
                 polish = inner <= 10 * tol or not self._joint_applies()
+                # On a singular G the joint step's CG stops short where a norm's curvature is far above
+                # the preconditioner's τ (simulated data, λ = (10, 10): V-step gap 9e-5 at its point),
+                # and ADMM from there, unpolished, went up in F; the V-step then polishes on its pattern.
+                polish = polish or (after_joint and self._state.factor.singular)
                 res_v = solve_v_step(df_v, self._state, sizes, lam1, lam2, U, V, rtol=inner,
                                      max_iter=self.inner_max_iter, polish=polish)
             except SolverError as exc:
@@ -363,7 +369,7 @@ class Fast(Solver):
             return None
         self._t += 1
         self._n_joint += 1
-        self._extrapolated = True
+        self._extrapolated = self._after_joint = True
         self._outer.clear()
         return out[0], out[1]
 

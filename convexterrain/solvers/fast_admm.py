@@ -57,8 +57,10 @@ import time
 import numpy as np
 
 from ..tral.datafit import VStepDatafit
-from .fast_gap import _RANK_RTOL, Gap, GramFactor, v_step_gap
-from .fast_newton import BlockSums, newton_polish
+from ..tral.groups import group_sq_norms
+from ..tral.prox import project_frobenius_balls
+from .fast_gap import _RANK_RTOL, Gap, GramFactor, v_step_gap, zero_block_gammas
+from .fast_newton import BlockSums, newton_and_dense_polish
 
 GAP_EVERY = 25
 # Residual balancing (Boyd et al. 2011, §3.4.1).
@@ -128,6 +130,8 @@ def admm_v_step(
     lam2h = lam2 * sigma if use2 else lam2
     if warm is not None and warm[1].shape == (d, c) and warm[2].shape == (d, r):
         rho, L1, L2 = warm[0], warm[1].copy(), warm[2].copy()
+        if use1 and use2:
+            L1, L2 = _consistent_duals(df, factor, V0, U_gap, sizes, lam1, lam2, rho, sigma, L1, L2)
     else:
         rho, L1, L2 = initial_rho(V0, U, blocks, lam1, lam2), np.zeros((d, c)), np.zeros((d, r))
 
@@ -180,7 +184,7 @@ def admm_v_step(
                 last_pattern, tried = pattern, False
             elif polish and not tried:
                 tried = True
-                polished = newton_polish(df, factor, X, U, sizes, lam1, lam2 if use2 else 0.0, rtol)
+                polished = newton_and_dense_polish(df, factor, X, U, sizes, lam1, lam2 if use2 else 0.0, rtol)
                 if polished is not None and polished[1].relative <= rtol:
                     return polished[0], polished[1], it, (rho, L1, L2), gam()
         if it % BALANCE_EVERY == 0:
@@ -201,6 +205,33 @@ def admm_v_step(
     if not np.isfinite(gap.gap) or gap.relative > rtol:
         gap = v_step_gap(df, factor, X, U_gap, sizes, lam1, lam2, Gam=gam())
     return X, gap, it, (rho, L1, L2), gam()
+
+
+def _consistent_duals(df: VStepDatafit, factor: GramFactor, V0: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
+                      lam1: float, lam2: float, rho: float, sigma: float, L1: np.ndarray, L2: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """The warm duals (Λ1, Λ2), or the duals of V0's own dual point when V0 is nearer to that one.
+
+    The warm duals are where the last V-step ended, at another U and, after a joint Newton step or an
+    extrapolation, another V. ADMM started at V0 with duals that V0 does not satisfy first moves away
+    from V0: on the simulated data at λ = (10, 10) each V-step rose in F by ~2e-4 from the joint step's
+    point, more than the joint step then gained, and the fit crept upwards for 50 outer iterations.
+    At a fixed point ρΛ1 = A_S and ρΛ2/‖U‖₂ = Γ (S = A_S + ΓUᵀ the dual point), so V0's dual point
+    (Γ from the directions of V0^jU, A_S the block-clipped rest of −∇q) gives duals that V0 satisfies
+    when it is optimal. Of the two, the one whose gap at V0 is smaller is kept.
+    """
+    N = -df.gradient(V0)
+    Gam = zero_block_gammas(N, V0, U, sizes, lam2)
+    gap_warm = v_step_gap(df, factor, V0, U, sizes, lam1, lam2, Gam=rho * L2 / sigma)
+    gap_own = v_step_gap(df, factor, V0, U, sizes, lam1, lam2, Gam=Gam)
+    if not gap_own.gap < gap_warm.gap:
+        return L1, L2
+    Gam = project_frobenius_balls(Gam, sizes, lam2)
+    rem = N - Gam @ U.T
+    bn = np.sqrt(group_sq_norms(rem, sizes))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(bn > lam1, lam1 / bn, 1.0)
+    return rem * np.repeat(scale, sizes, axis=0) / rho, sigma * Gam / rho
 
 
 def _point(V: np.ndarray, W1: np.ndarray | None, W2: np.ndarray | None, U: np.ndarray, blocks: _Blocks,

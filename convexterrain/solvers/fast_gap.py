@@ -44,6 +44,8 @@ from .linalg import cholesky_or_eigh
 _RANK_RTOL = 1e-12
 # Relative block norm at or below which a block of VU counts as zero when a dual point is built.
 ZERO_RTOL = 1e-9
+# Lawson iterations of :func:`minimax_gamma` per zero modality whose R-blocks the given Γ leaves outside their balls.
+MINIMAX_ITER = 30
 
 
 class GramFactor:
@@ -162,6 +164,45 @@ def fit_gamma(Nj: np.ndarray, U: np.ndarray, radius: float) -> np.ndarray:
     return gam @ Qt
 
 
+def minimax_gamma(Nj: np.ndarray, U: np.ndarray, target: float, lam2: float, Gam0: np.ndarray,
+                  max_iter: int = MINIMAX_ITER) -> np.ndarray:
+    """Γ_j in the λ2-ball that brings the R-blocks of a zero modality into balls of radius ``target``
+    (λ1, or the worst block elsewhere when that is larger), if it can.
+
+    A modality with V^j = 0 enters the scaled dual point only through its blocks
+    A_(j,i) = N_j[:, i] − (Γ_j Uᵀ)[:, i], N = −∇q, and θ = min(1, λ1/max_b ‖A_b‖) (:func:`scaled_dual_gap`), so
+    the Γ_j it needs minimises max_i ‖N_j[:, i] − Γ_j u_i‖ (u_i the i-th row of U) over ‖Γ_j‖_F ≤ λ2, not the
+    sum of squares that :func:`fit_gamma` minimises. On the simulated data at λ = (10, 10) the least-squares Γ_j
+    of a zero 23-bin modality left a block at 1.02 λ1 where the minimax value is 0.914 λ1, and the V-step gap
+    at the exact minimiser on its pattern stayed at 7.9e-3 relative (9.5e-9 with this Γ).
+
+    Lawson's iteration (Lawson 1961; the IRLS form of a Chebyshev fit): weighted least squares with the weights
+    multiplied by the residual norms, each solved exactly by :func:`fit_gamma` on N_j W^½ and W^½ U, stopped as
+    soon as every block is within ``target``. Returns the best iterate or ``Gam0`` when none is better (any Γ_j
+    in the ball is sound, so this only chooses a better one).
+    """
+    def worst(G: np.ndarray) -> float:
+        R = Nj - G @ U.T
+        return float(np.sqrt((R * R).sum(axis=0)).max(initial=0.0))
+
+    best, f_best = Gam0, worst(Gam0)
+    w = np.full(U.shape[0], 1.0 / U.shape[0])
+    for _ in range(max_iter):
+        if f_best <= target:
+            break
+        sw = np.sqrt(w)
+        G = fit_gamma(Nj * sw, U * sw[:, None], lam2)
+        R = Nj - G @ U.T
+        bn = np.sqrt((R * R).sum(axis=0))
+        if bn.max() < f_best:
+            best, f_best = G, float(bn.max())
+        if not np.all(np.isfinite(bn)) or bn.sum() == 0:
+            break
+        w = w * bn
+        w /= w.sum()
+    return best
+
+
 def scaled_dual_gap(q: float, grad: np.ndarray, V: np.ndarray, pen: float, T: np.ndarray, sizes: tuple[int, ...],
                     lam1: float, q_floor: float = 0.0) -> float:
     """The gap at the dual point S = −θ∇q(V) (docs/mathematics.md §11), sound for every G.
@@ -183,6 +224,29 @@ def scaled_dual_gap(q: float, grad: np.ndarray, V: np.ndarray, pen: float, T: np
     worst = float(np.sqrt(group_sq_norms(-grad - T, sizes)).max(initial=0.0))
     theta = min(1.0, lam1 / worst) if worst > 0 else 1.0
     return pen + theta * float(np.sum(grad * V)) + (1.0 - theta) ** 2 * max(q - q_floor, 0.0)
+
+
+def _minimax_zero_modalities(N: np.ndarray, V: np.ndarray, U: np.ndarray, Gam: np.ndarray, T: np.ndarray,
+                             sizes: tuple[int, ...], lam1: float, lam2: float) -> np.ndarray:
+    """ΓUᵀ for the scaled dual point, with Γ_j replaced by :func:`minimax_gamma` on every modality with V^j = 0
+    whose blocks of N − ΓUᵀ leave their λ1-balls (elsewhere the given Γ, and T itself when nothing changes).
+
+    Only the scaled point gets it: there Γ_j of a zero modality acts through θ alone, so the minimax Γ_j is never
+    worse; the clipped point's excess ⟨E, G⁻¹EM⁻¹⟩ is what the least-squares Γ_j of :func:`fit_gamma` is for."""
+    out = None
+    zero = ~np.add.reduceat(np.abs(V).sum(axis=1), np.concatenate([[0], np.cumsum(sizes)[:-1]])).astype(bool)
+    worst = np.sqrt(group_sq_norms(N - T, sizes)).max(axis=1)
+    # θ is set by the worst block of all: a zero modality below the worst of the others costs nothing.
+    target = max(lam1, float(worst[~zero].max(initial=0.0)))
+    for j, g in enumerate(modality_slices(sizes)):
+        if not zero[j] or worst[j] <= target:
+            continue
+        G0 = Gam[g]
+        Gj = minimax_gamma(N[g], U, target, lam2, G0)
+        if Gj is not G0:
+            out = T.copy() if out is None else out
+            out[g] = Gj @ U.T
+    return T if out is None else out
 
 
 def v_step_gap(
@@ -219,7 +283,8 @@ def v_step_gap(
         T = Gam @ U.T
     else:
         Gam, T = None, np.zeros_like(V)
-    best = scaled_dual_gap(q, grad, V, pen, T, sizes, lam1)
+    T_s = _minimax_zero_modalities(N, V, U, Gam, T, sizes, lam1, lam2) if use_a and lam1 > 0 else T
+    best = scaled_dual_gap(q, grad, V, pen, T_s, sizes, lam1)
     if factor.singular and lam1 > 0:
         # The clipped dual point has a part off range(G) that does not vanish at the optimum
         # when G has weakly curved directions cut as null (its κ stayed at 0.6 on the

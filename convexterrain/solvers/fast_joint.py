@@ -35,9 +35,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tral.datafit import VStepDatafit
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
-from .fast_newton import BlockSums, armijo, norm_curvature
+from .fast_newton import BlockSums, armijo, norm_curvature, penalised, prune
 
 CG_MAX_ITER = 40
 NEWTON_MAX_ITER = 10
@@ -51,6 +52,8 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     ``NEWTON_MAX_ITER`` steps, or when no step decreases F. ``None`` when it cannot start
     (an A-norm kink, V = 0) or made no progress.
     """
+    # Blocks left at 1e-8 of the rest by ADMM hold Newton on the wrong pattern (fast_newton.prune).
+    V = prune(V, BlockSums(sizes), penalised(VStepDatafit.from_data(data, U), BlockSums(sizes), U, lam1, lam2))
     mod_on = np.sqrt(BlockSums(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
     if not mod_on.any():
         return None
