@@ -35,7 +35,7 @@ from .fast_gap import Gap, GramFactor, v_step_gap
 CG_MAX_ITER = 50
 NEWTON_MAX_ITER = 8
 # Free unknowns up to which the Newton system is formed and factorised (:func:`dense_newton_polish`).
-DENSE_MAX_UNKNOWNS = 3000
+DENSE_MAX_UNKNOWNS = 2000
 # R-blocks at or below this fraction of the largest are set to zero before Newton when F does not rise (:func:`prune`).
 PRUNE_RTOL = 1e-6
 

@@ -294,3 +294,68 @@ def test_fast_start_is_the_alternating_start(seed):
     V0, U0 = _start(p, VStepState.build(p.data.gram, p.modality_sizes))
     V1, U1 = least_squares_init(p)
     assert abs(p.objective(V0, U0) - p.objective(V1, U1)) <= 1e-8 * p.objective(V1, U1)
+
+
+# ------------------------------------------------------- zero modalities whose blocks are near-active
+#
+# On the simulated data at λ = (10, 10) the fit crept for 500 outer iterations (issue 9): a zero
+# modality's R-blocks needed a Γ_j that brings them into their λ1-balls, which the least-squares Γ_j
+# of fit_gamma did not (so the gap at the exact V-step minimiser stayed at 7.9e-3 relative), and a
+# block that ADMM left at 1e-8 held Newton on the wrong pattern. These instances have the same
+# structure at n = 20: two histograms, four features and the bias column, c = 5, r = 2.
+def biased_histogram_instance(seed: int, n: int = 20, hist: tuple[int, ...] = (6, 5), d_f: int = 4, c: int = 5,
+                              r: int = 2):
+    rng = np.random.default_rng(seed)
+    H = [rng.dirichlet(np.ones(k), size=n) for k in hist]
+    X = np.hstack(H + [rng.standard_normal((n, d_f)), np.ones((n, 1))])
+    labels = np.concatenate([np.arange(c), rng.integers(0, c, n - c)])
+    Y = rng.standard_normal((n, r)) + 0.5 * labels[:, None]
+    return X, Y, np.eye(c)[labels], (*hist, d_f, 1)
+
+
+def test_zero_modality_gap_needs_the_minimax_gamma():
+    """At the exact V-step minimiser the gap certifies only with the minimax Γ of the zero modality.
+
+    Measured (seed 20, λ = 0.5): the bias is zero; with the least-squares Γ_j the scaled dual point's
+    gap is 2.0e-2 relative, with the minimax Γ_j 1e-15."""
+    from convexterrain.solvers.fast_gap import fit_gamma, scaled_dual_gap, v_step_gap
+    from convexterrain.solvers.fast_newton import dense_newton_polish
+    from convexterrain.tral.datafit import VStepDatafit
+    from convexterrain.tral.norms import ANorm, RNorm
+
+    X, Y, Z, sizes = biased_histogram_instance(20)
+    lam = 0.5
+    U = np.random.default_rng(1020).standard_normal((5, 2))
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam, lam)
+    Vc = ct.solve_v_step(X, Y, Z, U, sizes, lam, lam, solver="clarabel")
+    df = VStepDatafit.from_data(p.data, U)
+    state = VStepState.build(p.data.gram, sizes)
+    # Newton on Clarabel's pattern (its 1e-10 blocks pruned): the minimiser to rounding.
+    V, gap = dense_newton_polish(df, state.factor, Vc, U, sizes, lam, lam, 1e-14)
+    assert not V[-1].any() and V[:-1].any()  # the bias modality is zero, the others are not
+    assert p.objective(V, U) <= p.objective(Vc, U) + 1e-12 * p.objective(Vc, U)
+    assert gap.relative <= 1e-9
+    assert v_step_gap(df, state.factor, V, U, sizes, lam, lam).relative <= 1e-9
+    # The least-squares Γ of the zero modality leaves one of its blocks outside the λ1-ball.
+    grad = df.gradient(V)
+    Gam = ANorm(sizes).gammas(V, U) * lam
+    Gam[-1:] = fit_gamma(-grad[-1:], U, lam)
+    assert np.abs(-grad[-1] - (Gam[-1:] @ U.T)[0]).max() > lam
+    q, pen = df.value(V), lam * (RNorm(sizes).value(V) + ANorm(sizes).value(V, U))
+    assert scaled_dual_gap(q, grad, V, pen, Gam @ U.T, sizes, lam) > 1e-4 * (q + pen)
+
+
+def test_tral_fast_certifies_where_a_zero_modality_is_near_active():
+    """Seed 2, λ = 0.3: before the minimax Γ and the pruning, 500 outer iterations (34 s) without a
+    certificate at F = 32.2492365; now certified in 8 (0.8 s) at F = 32.2489694, a partial optimum by
+    Clarabel's block steps too."""
+    X, Y, Z, sizes = biased_histogram_instance(2)
+    lam = 0.3
+    p = TRALProblem.from_arrays(X, Y, Z, sizes, lam, lam)
+    res = solve(p, "fast", tol=1e-8, max_iter=100)
+    assert res.converged, res.status
+    assert max(res.certificate["relative_v_step_gap"], res.certificate["relative_u_step_gap"]) <= 1e-8
+    F = p.objective(res.V, res.U)
+    Vc = ct.solve_v_step(X, Y, Z, res.U, sizes, lam, lam, solver="clarabel")
+    Uc = ct.solve_u_step(X, Y, res.V, sizes, lam, solver="clarabel")
+    assert F <= p.objective(Vc, res.U) + 1e-8 * F and F <= p.objective(res.V, Uc) + 1e-8 * F
