@@ -46,8 +46,10 @@ blocks are exact, from the soft-threshold. With λ1 = 0 it is V with the rows of
 modality whose W2^j is zero projected onto the null space of Uᵀ, so that V^jU is zero to
 rounding. The gap is :func:`~.fast_gap.v_step_gap` at that point with Γ = ρΛ2/‖U‖₂, the
 A-part of the dual that ADMM converges to; it is sound whatever Γ is. Once the zero pattern
-is the same at two gap checks, Newton's method on it (:mod:`.fast_newton`) is tried once and
-its point returned only when it certifies.
+is the same at two gap checks, Newton's method on it (:mod:`.fast_newton`: CG, then the exact
+Newton systems where CG falls short) is tried once and its point returned only when it certifies.
+A warm start keeps the last V-step's duals unless V0's own dual point gives V0 a smaller gap
+(:func:`_consistent_duals`).
 """
 
 from __future__ import annotations

@@ -15,7 +15,9 @@ Two dual points are used, and the smaller of their gaps returned (each is sound)
   is positive definite; when G is singular this point is used only for λ1 = 0, its part S_n
   off range(G) paid for by κ = F_U(V)·b/λ2, b the largest block norm of the A-part of S_n.
 
-Γ comes from the solver's own dual variable or the directions of the non-zero blocks V^jU.
+Γ comes from the solver's own dual variable or the directions of the non-zero blocks V^jU; for
+the scaled point, a zero modality whose blocks that Γ leaves outside their λ1-balls gets the minimax
+Γ_j of :func:`minimax_gamma` instead (docs/mathematics.md §11).
 The clipped point with κ for λ1 > 0 (the earlier gap) is not used: with weakly curved
 directions of G cut as null, its S_n does not vanish at the optimum (§11: 0.64 at a point
 where the scaled gap is 1.2e-3).

@@ -22,6 +22,11 @@ was the right pattern is decided by the duality gap computed afterwards
 (:func:`~convexterrain.solvers.fast_gap.v_step_gap`), and the caller keeps the
 polished point only when its gap is smaller. A modality with V^jU = 0 but V^j ≠ 0 is a
 non-smooth point of the A-norm that this method cannot handle: it returns ``None``.
+
+Where CG falls short (a small but non-zero V^jU puts curvature λ2/‖V^jU‖ on directions that the
+preconditioner does not see), :func:`dense_newton_polish` forms and factorises the Newton system
+on the free entries, after :func:`prune` has zeroed blocks at rounding level; :func:`newton_and_dense_polish`
+is the two in turn, as the ADMM V-step uses them.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ CG_MAX_ITER = 50
 NEWTON_MAX_ITER = 8
 # Free unknowns up to which the Newton system is formed and factorised (:func:`dense_newton_polish`).
 DENSE_MAX_UNKNOWNS = 2000
+# Relative gap of the CG polish up to which the dense one is tried after it (:func:`newton_and_dense_polish`).
+DENSE_TRIGGER = 1e-3
 # R-blocks at or below this fraction of the largest are set to zero before Newton when F does not rise (:func:`prune`).
 PRUNE_RTOL = 1e-6
 
@@ -319,11 +326,13 @@ def _pcg(H: np.ndarray, rhs: np.ndarray, chol, max_iter: int = 20, rtol: float =
 
 def newton_and_dense_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
            lam1: float, lam2: float, rtol: float) -> tuple[np.ndarray, Gap] | None:
-    """Newton on the zero pattern of V: :func:`newton_polish` (CG), then, where that does not reach
-    ``rtol``, :func:`dense_newton_polish` (the exact Newton systems, after :func:`prune`); the point of
-    smaller gap, (V, gap), or None."""
+    """Newton on the zero pattern of V after :func:`prune`: :func:`newton_polish` (CG), then, where that
+    ends short of ``rtol`` but within ``DENSE_TRIGGER`` (the pattern looks right: a wrong one leaves a
+    first-order violation, 0.16 to 0.96 relative at the wrong patterns of the fit at λ = (10, 10)),
+    :func:`dense_newton_polish`, the exact Newton systems. The point of smaller gap, (V, gap), or None."""
+    V = prune(V, BlockSums(sizes), penalised(df, BlockSums(sizes), U, lam1, lam2))
     out = newton_polish(df, factor, V, U, sizes, lam1, lam2, rtol)
-    if out is None or out[1].relative > rtol:
+    if out is not None and rtol < out[1].relative <= DENSE_TRIGGER:
         dense = dense_newton_polish(df, factor, V, U, sizes, lam1, lam2, rtol)
         if dense is not None and (out is None or dense[1].gap < out[1].gap):
             out = dense
