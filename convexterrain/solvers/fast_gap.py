@@ -231,7 +231,8 @@ def scaled_dual_gap(q: float, grad: np.ndarray, V: np.ndarray, pen: float, T: np
 def _minimax_zero_modalities(N: np.ndarray, V: np.ndarray, U: np.ndarray, Gam: np.ndarray, T: np.ndarray,
                              sizes: tuple[int, ...], lam1: float, lam2: float) -> np.ndarray:
     """ΓUᵀ for the scaled dual point, with Γ_j replaced by :func:`minimax_gamma` on every modality with V^j = 0
-    whose blocks of N − ΓUᵀ leave their λ1-balls (elsewhere the given Γ, and T itself when nothing changes).
+    whose largest block of N − ΓUᵀ exceeds both λ1 and the largest block of the other modalities (elsewhere
+    the given Γ, and T itself when nothing changes).
 
     Only the scaled point gets it: there Γ_j of a zero modality acts through θ alone, so the minimax Γ_j is never
     worse; the clipped point's excess ⟨E, G⁻¹EM⁻¹⟩ is what the least-squares Γ_j of :func:`fit_gamma` is for."""
