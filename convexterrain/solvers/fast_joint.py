@@ -37,10 +37,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..tral.datafit import VStepDatafit
 from ..tral.norms import ANorm
 from ..tral.stats import LeastSquaresData
 from .fast_gap import GramFactor
-from .fast_newton import BlockSums, armijo, norm_curvature
+from .fast_newton import BlockSums, armijo, norm_curvature, penalised, prune
 from .fast_prox import RPlusAProx
 
 CG_MAX_ITER = 40
@@ -63,6 +64,8 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     cuts a step to ``DAMPED`` or less. ``None`` when it cannot start (an A-norm kink, V = 0) or made
     no progress.
     """
+    # Blocks left at 1e-8 of the rest by ADMM hold Newton on the wrong pattern (fast_newton.prune).
+    V = prune(V, BlockSums(sizes), penalised(VStepDatafit.from_data(data, U), BlockSums(sizes), U, lam1, lam2))
     mod_on = np.sqrt(BlockSums(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
     if not mod_on.any():
         return None
