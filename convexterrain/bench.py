@@ -488,7 +488,6 @@ def bench_predict(sizes: tuple[int, ...], n_frames: int, repeats: int, label: st
     f64 = np.random.default_rng(1).standard_normal((n_frames, d))
     rows = _batch_section(f"prediction, float64 frames, {head}", f64, {
         "TRAL.predict": lambda: model.predict(f64),
-        f"TRAL.predict, {every}": lambda: threaded.predict(f64),
         "TRAL.predict_terrain": lambda: model.predict_terrain(f64),
         "TRAL.predict(dtype=float32) (frames rounded per block)": lambda: model.predict(f64, dtype=f32),
         "x @ W + b (no validation)": lambda: f64 @ W + b,

@@ -97,9 +97,10 @@ class TRAL(BaseEstimator):
         ``GroupLasso``). May instead be given to :meth:`fit` (the earlier signature).
     n_jobs : int or None, default None
         Threads for :meth:`predict`, :meth:`decision_function` and :meth:`predict_terrain` on
-        many frames (scikit-learn's convention: None is 1, -1 every CPU, -2 all but one). Each
-        thread takes a contiguous range of the frames; the results are the same bytes as with
-        one thread. The fit does not use it.
+        many frames with ``dtype=np.float32`` (scikit-learn's convention: None is 1, -1 every
+        CPU, -2 all but one; float64 arithmetic stays on one thread, where two were measured
+        slower). The threads share the frames chunk by chunk; the results are the same bytes
+        as with one thread. The fit does not use it.
 
     Attributes
     ----------
@@ -531,8 +532,10 @@ def _apply_blocks(X: np.ndarray, W: np.ndarray, b: np.ndarray, keep: slice, terr
     step = max(1, min(PREDICT_BLOCK_BYTES // (W.itemsize * d), PREDICT_BLOCK_OUTPUTS // m, 10**6 // (m * d)))
     chunk = step * max(1, PREDICT_CHUNK_ROWS // step)
     result = np.empty(n, dtype=np.intp) if terrain else np.empty((n, m - 1), dtype=W.dtype)
-    # Below two chunks per thread the threads' start-up costs more than the work it shares.
-    threads = max(1, min(threads, n // (2 * chunk)))
+    # Below two chunks per thread the threads' start-up costs more than the work it shares. In
+    # float64 two threads were slower than one (10⁶ frames, d = 500: 0.51 s against 0.37 s, the
+    # products alone too, where float32 went from 0.206 s to 0.177 s), so only float32 is threaded.
+    threads = max(1, min(threads, n // (2 * chunk))) if W.dtype == np.float32 else 1
     if threads == 1:
         bufs = _ChunkBuffers(X, W, step, chunk)
         for a in range(0, n, chunk):

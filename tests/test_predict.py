@@ -144,7 +144,8 @@ def test_threads_give_the_same_bytes_and_do_every_chunk_once(fitted, ds, monkeyp
                 calls.clear()
                 three = getattr(fitted.set_params(n_jobs=3), name)(frames, dtype=dtype)
                 assert sorted(a for a, _ in calls) == list(range(0, 300, 14))  # each chunk once
-                assert main not in {t for _, t in calls}  # done by the workers
+                # float32 by the workers; float64 stays on the calling thread (_apply_blocks says why)
+                assert (main not in {t for _, t in calls}) if dtype == np.float32 else ({t for _, t in calls} == {main})
                 assert three.dtype == one.dtype and three.tobytes() == one.tobytes()
     finally:
         fitted.set_params(n_jobs=None)
@@ -160,10 +161,10 @@ def test_threads_name_the_first_bad_row(sparse_model, ds, monkeypatch):
             X = ds.X.copy()
             X[250, col] = np.nan
             with pytest.raises(ct.DataError, match=r"\(first in row 250\)"):
-                est.predict(X)
+                est.predict(X, dtype=np.float32)
             X[100, col] = np.inf  # an earlier chunk: its error is the one raised, whichever thread sees it first
             with pytest.raises(ct.DataError, match=r"1 NaN or Inf value\(s\) \(first in row 100\)"):
-                est.predict(X)
+                est.predict(X, dtype=np.float32)
     finally:
         est.set_params(n_jobs=None)
 
