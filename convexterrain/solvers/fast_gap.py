@@ -299,14 +299,15 @@ def v_step_gap(
         # onto range(U)), θ = min(1, λ2 / max_j ‖(N (U⁺)ᵀ)_j‖_F). At the minimiser N = Γ*Uᵀ, so
         # N (U⁺)ᵀ = Γ* (U⁺U)ᵀ is in the balls and in range(G) (N is): θ → 1 and its part off range(G),
         # which κ pays for, is the rounding of N there. The solver's Γ (ADMM's scaled dual) reaches
-        # range(G) only as ADMM converges: on histogram designs its κ kept TRAL fits at λ1 = 0 from
-        # certifying (3 of 4 draws of tests/solvers/test_fast_rank_deficient.py's loud instances).
+        # range(G) only as ADMM converges: on histogram designs its κ kept 6 of 8 TRAL fits at λ1 = 0
+        # from certifying (tests/solvers/test_fast_rank_deficient.py's loud instances, 4 draws × 2 λ2).
         G0 = N @ np.linalg.pinv(U).T
         top = float(np.sqrt(group_sq_norms(G0, sizes).sum(axis=1)).max(initial=0.0))
         theta = 1.0 if top <= lam2 else lam2 / top
         candidates.append((theta * G0, theta * (G0 @ U.T)))
-    for Gam_c, T_c in candidates:
-        best = min(best, _clipped_gap(datafit, factor, grad, N, V, F, pen, Gam_c, T_c, sizes, lam1, lam2, use_a))
+    if not unresolved_gradient(datafit, factor, V, grad):
+        for Gam_c, T_c in candidates:
+            best = min(best, _clipped_gap(datafit, factor, grad, N, V, F, pen, Gam_c, T_c, sizes, lam1, lam2, use_a))
     return Gap(max(best, 0.0), F)
 
 
@@ -336,9 +337,7 @@ def _clipped_gap(datafit: VStepDatafit, factor: GramFactor, grad: np.ndarray, N:
                  F: float, pen: float, Gam: np.ndarray | None, T: np.ndarray, sizes: tuple[int, ...], lam1: float,
                  lam2: float, use_a: bool) -> float:
     """The gap at the clipped dual point S = A_S + T (T = ΓUᵀ), its part off range(G) paid for by κ
-    (module docstring); ∞ where :func:`unresolved_gradient` holds."""
-    if unresolved_gradient(datafit, factor, V, grad):
-        return float("inf")
+    (module docstring); sound only where :func:`unresolved_gradient` does not hold."""
     rem = N - T
     if lam1 > 0:
         bn = np.sqrt(group_sq_norms(rem, sizes))

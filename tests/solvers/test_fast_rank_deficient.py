@@ -200,6 +200,20 @@ def test_v_step_certificate_at_lam1_zero_is_sound_or_refused(seed, eps, mix):
     assert p.objective(own.x, U) <= Fc + 1e-7 * Fc
 
 
+def test_a_failed_v_step_keeps_its_last_point_when_lower():
+    """A V-step that cannot certify (λ1 = 0, perturbed histograms, 25 ADMM iterations allowed) ends the
+    fit with ``inner_max_iter`` at the V-step's last point, not at the start it was given."""
+    X, Y, Z, sizes = _perturbed_loud_instance(2, 1e-6)
+    lam2 = 0.2 * ct.lambda_max(X, Z, sizes)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = ct.TRAL(lam1=0.0, lam2=lam2, solver="fast", fit_intercept=False,
+                      solver_options={"inner_max_iter": 25}).fit(X, Y, Z.argmax(1), sizes)
+    res = fit.result_
+    assert res.status.startswith("inner_max_iter") and res.n_iter == 1
+    assert res.objective < 0.2 * res.history[0]  # 181.9 from 1709.5; before, the start was returned
+
+
 def test_tral_fast_on_a_small_simulated_dataset(small_sim):
     """The simulated features (d = 561 > n = 40, histograms, the bias column): fast certifies the
     paper's λ and its point is a partial optimum by Clarabel's block steps too. Measured: 1.4 s and
