@@ -65,8 +65,9 @@ def joint_newton(data: LeastSquaresData, factor: GramFactor, V: np.ndarray, U: n
     no progress.
     """
     # Blocks left at 1e-8 of the rest by ADMM hold Newton on the wrong pattern (fast_newton.prune).
-    V = prune(V, BlockSums(sizes), penalised(VStepDatafit.from_data(data, U), BlockSums(sizes), U, lam1, lam2))
-    mod_on = np.sqrt(BlockSums(sizes).block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
+    pat = BlockSums(sizes)
+    V = prune(V, pat, penalised(VStepDatafit.from_data(data, U), pat, U, lam1, lam2))
+    mod_on = np.sqrt(pat.block(V * V).sum(axis=1)) > 0  # modalities with V^j ≠ 0
     if not mod_on.any():
         return None
     G, Cz, Cy = data.gram, data.xtz, data.xty

@@ -105,12 +105,7 @@ def newton_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.nda
     if not free.any():
         return None
 
-    def value(X: np.ndarray, GX: np.ndarray) -> float:
-        XU = X @ U
-        p = lam1 * float(np.sqrt(pat.block(X * X)).sum()) if lam1 > 0 else 0.0
-        p += lam2 * float(np.sqrt(pat.block((XU * XU).sum(axis=1))).sum())
-        return df.value(X, GX) + p
-
+    value = penalised(df, pat, U, lam1, lam2)
     X, GX = V.copy(), G @ V
     fx = value(X, GX)
     gap = None
@@ -325,15 +320,16 @@ def _pcg(H: np.ndarray, rhs: np.ndarray, chol, max_iter: int = 20, rtol: float =
 
 
 def newton_and_dense_polish(df: VStepDatafit, factor: GramFactor, V: np.ndarray, U: np.ndarray, sizes: tuple[int, ...],
-           lam1: float, lam2: float, rtol: float) -> tuple[np.ndarray, Gap] | None:
+                            lam1: float, lam2: float, rtol: float) -> tuple[np.ndarray, Gap] | None:
     """Newton on the zero pattern of V after :func:`prune`: :func:`newton_polish` (CG), then, where that
     ends short of ``rtol`` but within ``DENSE_TRIGGER`` (the pattern looks right: a wrong one leaves a
     first-order violation, 0.16 to 0.96 relative at the wrong patterns of the fit at λ = (10, 10)),
     :func:`dense_newton_polish`, the exact Newton systems. The point of smaller gap, (V, gap), or None."""
-    V = prune(V, BlockSums(sizes), penalised(df, BlockSums(sizes), U, lam1, lam2))
+    pat = BlockSums(sizes)
+    V = prune(V, pat, penalised(df, pat, U, lam1, lam2))
     out = newton_polish(df, factor, V, U, sizes, lam1, lam2, rtol)
     if out is not None and rtol < out[1].relative <= DENSE_TRIGGER:
         dense = dense_newton_polish(df, factor, V, U, sizes, lam1, lam2, rtol)
-        if dense is not None and (out is None or dense[1].gap < out[1].gap):
+        if dense is not None and dense[1].gap < out[1].gap:
             out = dense
     return out
